@@ -1,0 +1,127 @@
+"""Input validation helpers: turn user data into checked float arrays or raise a typed error."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from . import tolerances as tol
+from .errors import (
+    NotDefiniteError,
+    NotFiniteError,
+    NotSymmetricError,
+    RankError,
+    ShapeError,
+)
+
+
+def _describe(value) -> str:
+    if isinstance(value, np.ndarray):
+        return f"array of shape {value.shape} and dtype {value.dtype}"
+    return f"{type(value).__name__}"
+
+
+def as_array(name: str, value, *, ndim: int | tuple[int, ...]) -> np.ndarray:
+    """Convert ``value`` to a finite float array with ``ndim`` dimensions (or raise).
+
+    Scalars are accepted where ``ndim`` allows 0, 1 or 2 (they become 1-element arrays).
+    """
+    if value is None:
+        raise ShapeError(f"{name}: expected a numeric array, found None")
+    if isinstance(value, (str, bytes)):
+        raise ShapeError(f"{name}: expected a numeric array, found {type(value).__name__} {value!r}")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name}: expected a numeric array, found {_describe(value)} ({exc})") from None
+    allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
+    if arr.ndim == 0 and 0 not in allowed:
+        arr = arr.reshape((1,) if 1 in allowed else (1, 1))
+    if arr.ndim not in allowed:
+        raise ShapeError(f"{name}: expected an array with {' or '.join(map(str, allowed))} dimension(s), "
+                         f"found {arr.ndim} (shape {arr.shape})")
+    if arr.size == 0:
+        raise ShapeError(f"{name}: expected a non-empty array, found shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.count_nonzero(~np.isfinite(arr)))
+        raise NotFiniteError(f"{name}: expected finite entries, found {bad} NaN/inf entr{'y' if bad == 1 else 'ies'}")
+    return arr
+
+
+def as_matrix(name: str, value, *, rows: int | None = None, cols: int | None = None) -> np.ndarray:
+    """A finite 2-D float array with the given number of rows/columns (``None`` = any)."""
+    arr = as_array(name, value, ndim=(1, 2))
+    if arr.ndim == 1:
+        # a 1-D input is a row when cols is known to match, a column when rows matches
+        if cols is not None and arr.shape[0] == cols and rows in (None, 1):
+            arr = arr.reshape(1, -1)
+        elif rows is not None and arr.shape[0] == rows and cols in (None, 1):
+            arr = arr.reshape(-1, 1)
+        else:
+            arr = arr.reshape(1, -1)
+    exp_r = "any" if rows is None else rows
+    exp_c = "any" if cols is None else cols
+    if (rows is not None and arr.shape[0] != rows) or (cols is not None and arr.shape[1] != cols):
+        raise ShapeError(f"{name}: expected shape ({exp_r}, {exp_c}), found {arr.shape}")
+    return arr
+
+
+def as_weight(name: str, value, size: int, *, definite: bool) -> np.ndarray:
+    """A symmetric weight matrix of order ``size``; a vector (or scalar) means a diagonal.
+
+    ``definite=True`` requires positive definiteness, otherwise positive semidefiniteness.
+    """
+    arr = as_array(name, value, ndim=(1, 2))
+    if arr.ndim == 1:
+        if arr.shape[0] != size:
+            raise ShapeError(f"{name}: expected a diagonal of length {size} or a ({size}, {size}) matrix, "
+                             f"found a vector of length {arr.shape[0]}")
+        arr = np.diag(arr)
+    if arr.shape != (size, size):
+        raise ShapeError(f"{name}: expected shape ({size}, {size}), found {arr.shape}")
+    norm1 = float(np.linalg.norm(arr, 1))
+    asym = float(np.linalg.norm(arr - arr.T, 1))
+    if asym > tol.SYMMETRY_RTOL * max(norm1, np.finfo(float).tiny):
+        raise NotSymmetricError(f"{name}: expected a symmetric matrix, found ‖{name} − {name}ᵀ‖₁/‖{name}‖₁ = "
+                                f"{asym / norm1:.3g} > {tol.SYMMETRY_RTOL:.3g}")
+    arr = 0.5 * (arr + arr.T)
+    eig = np.linalg.eigvalsh(arr)
+    lo = float(eig[0])
+    top = max(float(np.max(np.abs(eig))), np.finfo(float).tiny)
+    if definite:
+        if lo <= tol.PSD_RTOL * top:
+            raise NotDefiniteError(f"{name}: expected a positive definite matrix, found smallest eigenvalue "
+                                   f"{lo:.3g} (largest |eigenvalue| {top:.3g})")
+    elif lo < -tol.PSD_RTOL * top:
+        raise NotDefiniteError(f"{name}: expected a positive semidefinite matrix, found smallest eigenvalue "
+                               f"{lo:.3g} (largest |eigenvalue| {top:.3g})")
+    return arr
+
+
+def full_row_rank(name: str, M: np.ndarray) -> None:
+    """Raise :class:`RankError` unless ``M`` has full row rank (relative SVD test)."""
+    s = np.linalg.svd(M, compute_uv=False)
+    thresh = tol.RANK_RTOL * max(M.shape) * s[0]
+    rank = int(np.count_nonzero(s > thresh))
+    if rank < M.shape[0]:
+        raise RankError(f"{name}: expected full row rank {M.shape[0]}, found rank {rank} "
+                        f"(singular values {np.array2string(s, precision=3)})")
+
+
+def positive_scalar(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ShapeError(f"{name}: expected a positive real number, found {_describe(value)}")
+    v = float(value)
+    if not np.isfinite(v) or v <= 0:
+        raise ShapeError(f"{name}: expected a positive finite number, found {v!r}")
+    return v
+
+
+def labels(name: str, value, size: int, default_prefix: str) -> tuple[str, ...]:
+    if value is None:
+        return tuple(f"{default_prefix}{i + 1}" for i in range(size))
+    labs = tuple(str(v) for v in value)
+    if len(labs) != size:
+        raise ShapeError(f"{name}: expected {size} labels, found {len(labs)}")
+    return labs

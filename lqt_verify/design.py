@@ -1,0 +1,362 @@
+"""The infinite-horizon tracker of Section IV: eqs. (9), (11)–(14), (21).
+
+One public function per object of the paper:
+
+============================  ==========================================  ========
+function                      object                                      equation
+============================  ==========================================  ========
+:func:`solve_dare`            P, the stabilizing DARE solution            (9)
+:func:`state_feedback_gain`   :math:`K_x`                                  (9)
+:func:`reference_gain`        :math:`K_Q`                                  (9)
+:func:`dc_gain`               :math:`F = C_r (I - A + B K_x)^{-1} B`       (14)
+:func:`steady_state_inverse`  :math:`M` (F⁻¹, (FᵀF)⁻¹Fᵀ or pinv F)         (14), (16)
+:func:`feedforward_gain`      :math:`K_S = K_Q - M`                        (14)
+:func:`steady_state`          :math:`x_\\infty, u_\\infty`                   (11), (21)
+:func:`design`                all of the above, with certificates         (9)–(16)
+============================  ==========================================  ========
+
+Numerically stable forms are used throughout: :math:`(R + B^T P B)^{-1} B^T` replaces the
+paper's :math:`R^{-1} B^T [I + P B R^{-1} B^T]^{-1}` (the two are equal by the push-through
+identity; the paper's example has :math:`R = 10^{-6} I`), and no explicit inverse is formed.
+The paper's algebraic forms are kept in :func:`state_feedback_gain_paper_form` and
+:func:`reference_gain_paper_form` so that tests can compare them with the stable ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from . import tolerances as tol
+from .errors import (
+    DAREError,
+    NotStabilizingError,
+    RankDeficientFError,
+    SingularSteadyStateError,
+)
+from .problem import TrackingProblem
+
+__all__ = [
+    "Tracker",
+    "Certificates",
+    "solve_dare",
+    "dare_residual",
+    "state_feedback_gain",
+    "state_feedback_gain_paper_form",
+    "reference_gain",
+    "reference_gain_paper_form",
+    "dc_gain",
+    "steady_state_inverse",
+    "feedforward_gain",
+    "steady_state",
+    "design",
+]
+
+
+def dare_residual(A, B, Q, R, P) -> float:
+    """Relative residual of the DARE (9).
+
+    .. math::
+
+        \\rho = \\frac{\\| Q + A^T P A - A^T P B (R + B^T P B)^{-1} B^T P A - P \\|_F}
+                     {\\|Q\\|_F + \\|A^T P A\\|_F + \\|P\\|_F}
+    """
+    G = R + B.T @ P @ B
+    res = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A) - P
+    den = np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P)
+    return float(np.linalg.norm(res) / max(den, np.finfo(float).tiny))
+
+
+def solve_dare(A, B, Q, R) -> np.ndarray:
+    """Stabilizing solution P of the discrete algebraic Riccati equation (9).
+
+    .. math::
+
+        P = Q + A^T P A - A^T P B [B^T P B + R]^{-1} B^T P A
+
+    The solution exists and is unique when (A, B) is stabilizable and :math:`(Q^{1/2}, A)` has no
+    unobservable mode on the unit circle (Section III). :func:`scipy.linalg.solve_discrete_are`
+    may return a non-stabilizing P without complaint when that condition fails, so the result is
+    certified here: the relative residual must be below
+    :data:`~lqt_verify.tolerances.DARE_RESIDUAL_RTOL` and :math:`\\rho(A - B K_x) < 1`.
+
+    Raises
+    ------
+    DAREError
+        The solver failed or its residual is too large.
+    NotStabilizingError
+        The returned P does not stabilize :math:`A - B K_x`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[1.0, 0.1], [0.0, 1.0]]); B = np.array([[0.005], [0.1]])
+    >>> P = solve_dare(A, B, np.eye(2), np.eye(1))
+    >>> dare_residual(A, B, np.eye(2), np.eye(1), P) < 1e-12
+    True
+    """
+    A, B, Q, R = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
+    try:
+        P = sla.solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DAREError(f"DARE (9): scipy.linalg.solve_discrete_are failed: {exc}") from None
+    if not np.all(np.isfinite(P)):
+        raise DAREError("DARE (9): solver returned non-finite entries in P")
+    P = 0.5 * (P + P.T)
+    res = dare_residual(A, B, Q, R, P)
+    if res > tol.DARE_RESIDUAL_RTOL:
+        raise DAREError(f"DARE (9): relative residual {res:.3g} exceeds {tol.DARE_RESIDUAL_RTOL:.1g}")
+    K = state_feedback_gain(A, B, R, P)
+    rho = float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+    if rho >= 1 - tol.STABILITY_MARGIN:
+        raise NotStabilizingError(
+            f"DARE (9): P does not stabilize A − B·Kx: spectral radius {rho:.12g} >= 1 − {tol.STABILITY_MARGIN:g} "
+            "(a closed-loop eigenvalue on or outside the unit circle)")
+    return P
+
+
+def state_feedback_gain(A, B, R, P) -> np.ndarray:
+    """State-feedback gain :math:`K_x` of (9), stable form.
+
+    .. math::
+
+        K_x = (R + B^T P B)^{-1} B^T P A
+            \\;=\\; R^{-1} B^T P [I + B R^{-1} B^T P]^{-1} A \\quad\\text{(paper's form)}
+    """
+    G = R + B.T @ P @ B
+    return sla.solve(G, B.T @ P @ A, assume_a="pos")
+
+
+def state_feedback_gain_paper_form(A, B, R, P) -> np.ndarray:
+    """:math:`K_x = R^{-1} B^T P [I + B R^{-1} B^T P]^{-1} A`, literally as printed in (9)."""
+    n = A.shape[0]
+    Rinv = np.linalg.inv(R)
+    return Rinv @ B.T @ P @ np.linalg.inv(np.eye(n) + B @ Rinv @ B.T @ P) @ A
+
+
+def reference_gain(problem: TrackingProblem, P) -> np.ndarray:
+    """Reference gain :math:`K_Q` of (9), stable form.
+
+    .. math::
+
+        K_Q = (R + B^T P B)^{-1} B^T \\, Q C_r^T (C_r C_r^T)^{-1}
+
+    (9) prints :math:`C` where the tracked-output matrix :math:`C_r` is meant (see ERRATA).
+    """
+    B, R = problem.B, problem.R
+    G = R + B.T @ P @ B
+    return sla.solve(G, B.T @ problem.Q @ problem.Cr_pinv, assume_a="pos")
+
+
+def reference_gain_paper_form(problem: TrackingProblem, P) -> np.ndarray:
+    """:math:`K_Q = R^{-1} B^T [I + P B R^{-1} B^T]^{-1} Q C_r^T (C_r C_r^T)^{-1}` as printed in (9)."""
+    B = problem.B
+    Rinv = np.linalg.inv(problem.R)
+    n = problem.n
+    return Rinv @ B.T @ np.linalg.inv(np.eye(n) + P @ B @ Rinv @ B.T) @ problem.Q @ problem.Cr_pinv
+
+
+def _closed_loop_at_one(problem: TrackingProblem, Kx) -> np.ndarray:
+    """:math:`I - \\varphi = I - A + B K_x`, checked non-singular as required by (12)."""
+    n = problem.n
+    M = np.eye(n) - problem.A + problem.B @ Kx
+    c = np.linalg.cond(M)
+    if not np.isfinite(c) or c > tol.MAX_CONDITION:
+        raise SingularSteadyStateError(
+            f"I − A + B·Kx: expected non-singular for (11)/(12), found condition number {c:.3g} > "
+            f"{tol.MAX_CONDITION:.0e}")
+    return M
+
+
+def dc_gain(problem: TrackingProblem, Kx) -> np.ndarray:
+    """:math:`F = C_r [I - A + B K_x]^{-1} B` of (14), the closed-loop DC gain from :math:`B`-input to :math:`y^r`."""
+    return problem.Cr @ np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
+
+
+def _rank_F(F) -> tuple[int, np.ndarray, float]:
+    s = np.linalg.svd(F, compute_uv=False)
+    thresh = tol.RANK_RTOL * max(F.shape) * (s[0] if s.size else 0.0)
+    rank = int(np.count_nonzero(s > thresh))
+    return rank, s, thresh
+
+
+def steady_state_inverse(F, *, case: str) -> np.ndarray:
+    """The matrix :math:`M` of (16): a right/left/pseudo inverse of F chosen by the case of (14).
+
+    .. math::
+
+        M = \\begin{cases} F^{-1} & r = m \\\\ (F^T F)^{-1} F^T & r > m \\\\
+             F^T (F F^T)^{-1} = \\operatorname{pinv}(F) & r < m \\end{cases}
+
+    Holds only when :math:`\\operatorname{rank} F = \\min(r, m)`. The paper claims this always; it fails
+    exactly when (A, B, C_r) has an invariant zero at z = 1.
+
+    Raises
+    ------
+    RankDeficientFError
+        ``rank F < min(r, m)`` relative to the tolerance
+        ``RANK_RTOL·max(r, m)·σ_max(F)``: no M with F M = I (or FᵀF invertible) exists.
+    """
+    F = np.asarray(F, dtype=float)
+    r, m = F.shape
+    rank, s, thresh = _rank_F(F)
+    expected = min(r, m)
+    if rank < expected:
+        raise RankDeficientFError(
+            f"F = C_r (I − A + B Kx)^-1 B of (14): expected rank min(r, m) = {expected}, found rank {rank} "
+            f"(singular values {np.array2string(s, precision=3)}, tolerance {thresh:.3g}). "
+            "(A, B, C_r) has an invariant zero at z = 1, so no feedforward gain gives zero steady-state "
+            "error and (14) has no solution; a pseudo-inverse here would return a meaningless huge gain.",
+            rank=rank, expected_rank=expected, singular_values=s)
+    if case == "square":
+        return np.linalg.solve(F, np.eye(r))
+    if case == "over":  # least squares (F^T F)^{-1} F^T via a QR-based solve
+        return np.linalg.lstsq(F, np.eye(r), rcond=None)[0]
+    # under: minimum-norm right inverse F^T (F F^T)^{-1}
+    return np.linalg.solve(F @ F.T, F).T
+
+
+def feedforward_gain(KQ, M) -> np.ndarray:
+    """:math:`K_S = K_Q - M` of (14) (cases 1–3 of Section IV)."""
+    return np.asarray(KQ) - np.asarray(M)
+
+
+@dataclass(frozen=True, eq=False)
+class Certificates:
+    """Numbers that certify a design: each is computed from the result, not taken on trust."""
+
+    dare_residual: float
+    """relative DARE residual (:func:`dare_residual`)"""
+    spectral_radius: float
+    """ρ(A − B·Kx)"""
+    min_eig_P: float
+    """smallest eigenvalue of P"""
+    rank_F: int
+    expected_rank_F: int
+    cond_F: float
+    singular_values_F: np.ndarray
+    cond_I_minus_phi: float
+    """condition number of I − A + B·Kx (12)"""
+    det_I_minus_phi: float
+    """φ_c(1) = det(I − A + B Kx) of (12)"""
+    FM_minus_I: float
+    """‖F M − I‖₂ (zero when r ≤ m)"""
+
+    def as_dict(self) -> dict:
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class Tracker:
+    """The infinite-horizon tracker of (9)/(14) with its certificates.
+
+    The control laws are (15) ``u_k = −Kx x_k + KQ r_{k+1} − KS r_{k+2}`` and (17)
+    ``u_k = −Kx x_k + KS r_k + (KQ − 2 KS) r_{k+1}``; see :func:`lqt_verify.simulate`.
+    """
+
+    problem: TrackingProblem
+    P: np.ndarray
+    Kx: np.ndarray
+    KQ: np.ndarray
+    KS: np.ndarray
+    F: np.ndarray
+    M: np.ndarray
+    case: str
+    certificates: Certificates
+
+    @property
+    def phi(self) -> np.ndarray:
+        """Closed-loop matrix :math:`\\varphi = A - B K_x` (Section V)."""
+        return self.problem.A - self.problem.B @ self.Kx
+
+    def control(self, x, r_k, r_k1, r_k2=None, *, law: str = "preview") -> np.ndarray:
+        """One control sample of law (15) (``law="preview"``) or (17) (``law="extrapolation"``)."""
+        if law == "preview":
+            return -self.Kx @ x + self.KQ @ r_k1 - self.KS @ r_k2
+        if law == "extrapolation":
+            return -self.Kx @ x + self.KS @ r_k + (self.KQ - 2 * self.KS) @ r_k1
+        from .errors import InputError
+
+        raise InputError(f"law: expected 'preview' (15) or 'extrapolation' (17), found {law!r}")
+
+
+def steady_state(tracker: Tracker, r_inf) -> tuple[np.ndarray, np.ndarray]:
+    """Steady state :math:`(x_\\infty, u_\\infty)` for a constant reference, (11)/(21).
+
+    .. math::
+
+        x_\\infty = (I - \\varphi)^{-1} B M r_\\infty, \\qquad u_\\infty = -K_x x_\\infty + M r_\\infty
+
+    For r ≤ m, :math:`C_r x_\\infty = F M r_\\infty = r_\\infty`; for r > m the error is (23).
+    """
+    p = tracker.problem
+    r_inf = np.asarray(r_inf, dtype=float).reshape(p.r)
+    x_inf = np.linalg.solve(np.eye(p.n) - tracker.phi, p.B @ (tracker.M @ r_inf))
+    u_inf = -tracker.Kx @ x_inf + tracker.M @ r_inf
+    return x_inf, u_inf
+
+
+def design(problem: TrackingProblem) -> Tracker:
+    """Infinite-horizon LQ output tracker of Section IV, eqs. (9) and (14).
+
+    Computes the stabilizing DARE solution P, :math:`K_x` and :math:`K_Q` of (9), the DC gain F and
+    :math:`K_S = K_Q - M` of (14), where M is F⁻¹ (``"square"``, r = m), (FᵀF)⁻¹Fᵀ (``"over"``,
+    r > m) or pinv(F) (``"under"``, r < m).
+
+    .. math::
+
+        P &= Q + A^T P A - A^T P B [B^T P B + R]^{-1} B^T P A \\\\
+        K_x &= (R + B^T P B)^{-1} B^T P A, \\quad
+        K_Q = (R + B^T P B)^{-1} B^T Q C_r^T (C_r C_r^T)^{-1} \\\\
+        F &= C_r [I - A + B K_x]^{-1} B, \\quad F K_S = F K_Q - I
+
+    Raises
+    ------
+    DAREError, NotStabilizingError
+        See :func:`solve_dare`.
+    SingularSteadyStateError
+        :math:`I - A + B K_x` is numerically singular (12).
+    RankDeficientFError
+        rank F < min(r, m): (A, B, C_r) has an invariant zero at z = 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from lqt_verify import TrackingProblem, design
+    >>> p = TrackingProblem(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]],
+    ...                     Q1=[0, 1], Q2=[10], R=[0.1])
+    >>> t = design(p)
+    >>> P, A, B, Q, R = t.P, p.A, p.B, p.Q, p.R
+    >>> res = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A) - P
+    >>> bool(np.linalg.norm(res) <= 1e-10 * np.linalg.norm(P))
+    True
+    >>> t.case, bool(t.certificates.spectral_radius < 1), bool(np.allclose(t.F @ t.M, np.eye(1)))
+    ('square', True, True)
+    """
+    A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
+    P = solve_dare(A, B, Q, R)
+    Kx = state_feedback_gain(A, B, R, P)
+    KQ = reference_gain(problem, P)
+    I_minus_phi = _closed_loop_at_one(problem, Kx)
+    F = problem.Cr @ np.linalg.solve(I_minus_phi, B)
+    M = steady_state_inverse(F, case=problem.case)
+    KS = feedforward_gain(KQ, M)
+    rank, s, _ = _rank_F(F)
+    FM = F @ M
+    certs = Certificates(
+        dare_residual=dare_residual(A, B, Q, R, P),
+        spectral_radius=float(np.max(np.abs(np.linalg.eigvals(A - B @ Kx)))),
+        min_eig_P=float(np.linalg.eigvalsh(P)[0]),
+        rank_F=rank,
+        expected_rank_F=min(problem.r, problem.m),
+        cond_F=float(s[0] / s[-1]) if s[-1] > 0 else float("inf"),
+        singular_values_F=s,
+        cond_I_minus_phi=float(np.linalg.cond(I_minus_phi)),
+        det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
+        FM_minus_I=float(np.linalg.norm(FM - np.eye(problem.r), 2)),
+    )
+    for arr in (P, Kx, KQ, KS, F, M):
+        arr.setflags(write=False)
+    return Tracker(problem=problem, P=P, Kx=Kx, KQ=KQ, KS=KS, F=F, M=M, case=problem.case, certificates=certs)

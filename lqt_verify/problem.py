@@ -1,0 +1,305 @@
+"""The tracking problem (1)–(5) of Bauer, Kulcsár & Bokor.
+
+A :class:`TrackingProblem` is an immutable, validated description of
+
+.. math::
+
+    x_{k+1} = A x_k + B u_k, \\qquad y_k = C x_k, \\qquad y^r_k = C_r x_k
+
+with the cost (3) weighting :math:`\\bar y_k = \\bar C x_k` by :math:`Q_1`, the tracking error
+:math:`e_k = C_r x_k - r_k` by :math:`Q_2` and the input by :math:`R`. It derives :math:`\\bar C`
+of (4), the state weight :math:`Q = \\bar C^T Q_1 \\bar C + C_r^T Q_2 C_r` of (5) and the
+reference state :math:`\\tilde x_k = C_r^T (C_r C_r^T)^{-1} r_k`.
+
+Reference signals everywhere in lqt_verify are arrays of shape ``(K + 1, r)`` whose row ``k``
+is :math:`r_k` (see :mod:`lqt_verify.references`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from . import _validate as v
+from . import tolerances as tol
+from .errors import (
+    NotDetectableError,
+    NotStabilizableError,
+    ShapeError,
+    UnitCircleUnobservableError,
+)
+
+__all__ = ["TrackingProblem", "pbh_uncontrollable_modes", "pbh_unobservable_modes"]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def pbh_uncontrollable_modes(A: np.ndarray, B: np.ndarray) -> list[tuple[complex, float]]:
+    """Eigenvalues λ of A for which ``[λI − A, B]`` loses rank (PBH test).
+
+    Returns ``(λ, σ_min / scale)`` for each eigenvalue whose relative smallest singular value
+    is below :data:`~lqt_verify.tolerances.PBH_RTOL`.
+    """
+    n = A.shape[0]
+    sc = tol.scale(A, B)
+    out = []
+    for lam in np.linalg.eigvals(A):
+        M = np.hstack([lam * np.eye(n) - A, B.astype(complex)])
+        smin = float(np.linalg.svd(M, compute_uv=False)[-1]) if M.shape[0] <= M.shape[1] else 0.0
+        if smin <= tol.PBH_RTOL * sc:
+            out.append((complex(lam), smin / sc))
+    return out
+
+
+def pbh_unobservable_modes(A: np.ndarray, C: np.ndarray) -> list[tuple[complex, float]]:
+    """Eigenvalues λ of A for which ``[λI − A; C]`` loses rank (PBH test, dual of the above)."""
+    return pbh_uncontrollable_modes(A.T, C.T)
+
+
+def _sqrt_psd(M: np.ndarray) -> np.ndarray:
+    w, V = np.linalg.eigh(M)
+    return (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
+
+
+@dataclass(frozen=True, eq=False)
+class TrackingProblem:
+    """Validated LQ output-tracking problem, eqs. (1)–(5).
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+        State matrix of (1), discrete time.
+    B : (n, m) array_like
+        Input matrix of (1).
+    Cr : (r, n) array_like
+        Tracked-output matrix :math:`C_r` of (2); must have full row rank.
+    Q1 : (n,) or (n, n) array_like
+        Weight of :math:`\\bar y = \\bar C x` in (3). A vector means a diagonal. Symmetric PSD.
+    Q2 : (r,) or (r, r) array_like
+        Weight of the tracking error :math:`e = C_r x - r` in (3). Symmetric PSD.
+    R : (m,) or (m, m) array_like
+        Input weight of (3). Symmetric positive definite.
+    C : (p, n) array_like, optional
+        Measured-output matrix of (1), used by state estimators (24).
+    dt : float, optional
+        Sample time in seconds (informational; the model is already discrete).
+    name, description, source : str
+        Identification and citation of the model.
+    state_labels, input_labels, output_labels : sequence of str, optional
+        Labels of states, inputs and tracked outputs.
+
+    Raises
+    ------
+    ShapeError, NotFiniteError, NotSymmetricError, NotDefiniteError, RankError
+        Malformed matrices (wrong shape, empty, non-numeric, NaN/inf, asymmetric or
+        indefinite weights, :math:`C_r` rank deficient).
+    NotStabilizableError
+        (A, B) has an uncontrollable mode with :math:`|\\lambda| \\ge 1`.
+    UnitCircleUnobservableError
+        :math:`(Q^{1/2}, A)` has an unobservable mode on the unit circle (Section III: the DARE
+        then has no stabilizing solution).
+    NotDetectableError
+        ``C`` is given and (C, A) has an unobservable mode with :math:`|\\lambda| \\ge 1`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = TrackingProblem(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]],
+    ...                     Q1=[0, 1], Q2=[10], R=[0.1])
+    >>> p.n, p.m, p.r, p.case
+    (2, 1, 1, 'square')
+    >>> np.allclose(p.Cr @ p.reference_state([[2.0]])[0], 2.0)
+    True
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    Cr: np.ndarray
+    Q1: np.ndarray
+    Q2: np.ndarray
+    R: np.ndarray
+    C: np.ndarray | None = None
+    dt: float | None = None
+    name: str = "model"
+    description: str = ""
+    source: str = ""
+    state_labels: tuple[str, ...] | None = None
+    input_labels: tuple[str, ...] | None = None
+    output_labels: tuple[str, ...] | None = None
+    # derived, filled in __post_init__
+    Cbar: np.ndarray = field(init=False, repr=False)
+    Q: np.ndarray = field(init=False, repr=False)
+    Cr_pinv: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        A = v.as_matrix("A", self.A)
+        if A.shape[0] != A.shape[1]:
+            raise ShapeError(f"A: expected a square matrix, found shape {A.shape}")
+        n = A.shape[0]
+        B = v.as_matrix("B", self.B, rows=n)
+        m = B.shape[1]
+        Cr = v.as_matrix("Cr", self.Cr, cols=n)
+        r = Cr.shape[0]
+        if r > n:
+            raise ShapeError(f"Cr: expected at most n = {n} rows (tracked outputs), found {r}")
+        v.full_row_rank("Cr", Cr)
+        Q1 = v.as_weight("Q1", self.Q1, n, definite=False)
+        Q2 = v.as_weight("Q2", self.Q2, r, definite=False)
+        R = v.as_weight("R", self.R, m, definite=True)
+        C = None if self.C is None else v.as_matrix("C", self.C, cols=n)
+        dt = None if self.dt is None else v.positive_scalar("dt", self.dt)
+
+        # derived objects of (4), (5) and the reference state map; solve instead of inv
+        Cr_pinv = np.linalg.solve(Cr @ Cr.T, Cr).T  # Cr^T (Cr Cr^T)^{-1}
+        Cbar = np.eye(n) - Cr_pinv @ Cr  # (4)
+        Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
+        Q = 0.5 * (Q + Q.T)
+
+        bad = [lam for lam, _ in pbh_uncontrollable_modes(A, B) if abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL]
+        if bad:
+            raise NotStabilizableError(
+                "(A, B): expected stabilizable, found uncontrollable mode(s) with |λ| >= 1 (PBH test): "
+                + ", ".join(f"{complex(l):.6g}" for l in bad))
+        Qh = _sqrt_psd(Q)
+        bad = [lam for lam, _ in pbh_unobservable_modes(A, Qh) if abs(abs(lam) - 1) <= tol.UNIT_CIRCLE_ATOL]
+        if bad:
+            raise UnitCircleUnobservableError(
+                "(Q^½, A): expected no unobservable mode on the unit circle (Section III), found "
+                + ", ".join(f"{complex(l):.6g}" for l in bad)
+                + "; Q = C̄ᵀQ1C̄ + CrᵀQ2Cr does not see it, so the DARE has no stabilizing solution")
+        if C is not None:
+            bad = [lam for lam, _ in pbh_unobservable_modes(A, C) if abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL]
+            if bad:
+                raise NotDetectableError(
+                    "(C, A): expected detectable, found unobservable mode(s) with |λ| >= 1 (PBH test): "
+                    + ", ".join(f"{complex(l):.6g}" for l in bad))
+
+        put = object.__setattr__
+        for key, val in dict(A=A, B=B, Cr=Cr, Q1=Q1, Q2=Q2, R=R, Cbar=Cbar, Q=Q, Cr_pinv=Cr_pinv).items():
+            put(self, key, _readonly(val))
+        put(self, "C", None if C is None else _readonly(C))
+        put(self, "dt", dt)
+        put(self, "name", str(self.name))
+        put(self, "state_labels", v.labels("state_labels", self.state_labels, n, "x"))
+        put(self, "input_labels", v.labels("input_labels", self.input_labels, m, "u"))
+        put(self, "output_labels", v.labels("output_labels", self.output_labels, r, "y"))
+
+    # ------------------------------------------------------------------ dimensions
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of inputs."""
+        return self.B.shape[1]
+
+    @property
+    def r(self) -> int:
+        """Number of tracked outputs."""
+        return self.Cr.shape[0]
+
+    @property
+    def p(self) -> int:
+        """Number of measured outputs (0 when C is not given)."""
+        return 0 if self.C is None else self.C.shape[0]
+
+    @property
+    def case(self) -> str:
+        """``"square"`` (r = m), ``"over"`` (r > m) or ``"under"`` (r < m), as in Section IV."""
+        return "square" if self.r == self.m else ("over" if self.r > self.m else "under")
+
+    # -------------------------------------------------------------- reference map
+    def reference_state(self, reference) -> np.ndarray:
+        """Map reference rows :math:`r_k` to :math:`\\tilde x_k = C_r^T (C_r C_r^T)^{-1} r_k` (Section III).
+
+        ``reference`` has shape ``(K + 1, r)`` (or ``(r,)`` for a single sample); the result has
+        shape ``(K + 1, n)`` (or ``(n,)``).
+        """
+        ref = np.asarray(reference, dtype=float)
+        single = ref.ndim == 1
+        ref2 = np.atleast_2d(ref)
+        if ref2.shape[1] != self.r:
+            raise ShapeError(f"reference: expected {self.r} column(s) (one per tracked output), "
+                             f"found shape {ref.shape}")
+        out = ref2 @ self.Cr_pinv.T
+        return out[0] if single else out
+
+    # ----------------------------------------------------------------- builders
+    def replace(self, **changes) -> "TrackingProblem":
+        """A new validated problem with some fields changed."""
+        kw = {k: getattr(self, k) for k in ("A", "B", "Cr", "Q1", "Q2", "R", "C", "dt", "name", "description",
+                                             "source", "state_labels", "input_labels", "output_labels")}
+        kw.update(changes)
+        return TrackingProblem(**kw)
+
+    @classmethod
+    def from_statespace(cls, sys, *, Q1, Q2, R, Cr=None, tracked: Sequence[int] | None = None,
+                        dt: float | None = None, name: str | None = None, **kwargs) -> "TrackingProblem":
+        """Build a problem from a python-control :class:`control.StateSpace`.
+
+        A discrete system (``sys.dt > 0``) is used as is; a continuous one (``sys.dt == 0``) is
+        discretized by zero-order hold with :func:`control.sample_system` at sample time ``dt``.
+        ``sys.C`` becomes the measured output matrix ``C``; the tracked outputs are ``Cr`` if given,
+        else the rows ``tracked`` of ``sys.C``, else all of ``sys.C``. ``sys.D`` must be zero
+        (the paper's model (1) has no feedthrough).
+
+        Raises
+        ------
+        ShapeError
+            ``sys`` is not a StateSpace, has a nonzero D, is discrete with unspecified sample
+            time, or is continuous and no ``dt`` is given.
+        """
+        import control
+
+        if not isinstance(sys, control.StateSpace):
+            raise ShapeError(f"sys: expected a control.StateSpace, found {type(sys).__name__}")
+        if np.any(np.asarray(sys.D) != 0):
+            raise ShapeError(f"sys.D: expected a zero feedthrough (model (1) has none), found ‖D‖ = "
+                             f"{np.linalg.norm(sys.D):.3g}")
+        if sys.dt is None or sys.dt is True:
+            raise ShapeError("sys.dt: expected a numeric sample time (>0) or 0 (continuous), found "
+                             f"{sys.dt!r}")
+        if sys.dt == 0:
+            if dt is None:
+                raise ShapeError("dt: the system is continuous (sys.dt = 0); expected a sample time for "
+                                 "zero-order-hold discretization, found None")
+            dt = v.positive_scalar("dt", dt)
+            sys = control.sample_system(sys, dt, method="zoh")
+        else:
+            if dt is not None and not np.isclose(dt, sys.dt):
+                raise ShapeError(f"dt: the system is already discrete with dt = {sys.dt}; found dt = {dt}")
+            dt = float(sys.dt)
+        A, B, C = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C))
+        if Cr is None:
+            Cr = C if tracked is None else C[list(tracked), :]
+        return cls(A=A, B=B, Cr=Cr, C=C, Q1=Q1, Q2=Q2, R=R, dt=dt,
+                   name=name if name is not None else (sys.name or "model"), **kwargs)
+
+    @classmethod
+    def from_continuous(cls, A, B, Cr, *, dt: float, Q1, Q2, R, C=None, **kwargs) -> "TrackingProblem":
+        """Discretize a continuous model (A, B) by zero-order hold (:func:`scipy.signal.cont2discrete`)."""
+        from scipy.signal import cont2discrete
+
+        dt = v.positive_scalar("dt", dt)
+        Ac = v.as_matrix("A", A)
+        if Ac.shape[0] != Ac.shape[1]:
+            raise ShapeError(f"A: expected a square matrix, found shape {Ac.shape}")
+        Bc = v.as_matrix("B", B, rows=Ac.shape[0])
+        n, m = Bc.shape
+        Ad, Bd, *_ = cont2discrete((Ac, Bc, np.zeros((1, n)), np.zeros((1, m))), dt, method="zoh")
+        return cls(A=Ad, B=Bd, Cr=Cr, C=C, Q1=Q1, Q2=Q2, R=R, dt=dt, **kwargs)
+
+    def to_statespace(self):
+        """The plant (A, B, C_r) as a discrete python-control StateSpace (outputs = tracked outputs)."""
+        import control
+
+        return control.ss(self.A, self.B, self.Cr, np.zeros((self.r, self.m)),
+                          self.dt if self.dt is not None else True)

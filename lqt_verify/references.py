@@ -1,0 +1,131 @@
+"""Reference signals.
+
+**Array convention (used everywhere in lqt_verify):** a reference is a float array of shape
+``(K + 1, r)`` whose row ``k`` is the sample :math:`r_k` at time :math:`t_k = k\\,T`; column ``i``
+is the reference of tracked output ``i``. ``K + 1`` samples drive a simulation of ``K`` steps.
+
+Each generator takes the number of samples ``n_samples = K + 1`` and per-output parameters
+(a scalar applies to every output, a sequence gives one value per output). Time is measured in
+samples unless ``dt`` is given, in which case ``start``/``hold``/``period`` are in seconds.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from . import _validate as v
+from .errors import InputError, ShapeError
+
+__all__ = ["step", "ramp", "ramp_then_hold", "sinusoid", "constant", "as_reference", "make_reference",
+           "REFERENCE_KINDS"]
+
+
+def _per_output(name, value, r):
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size == 1:
+        return np.full(r, float(arr[0]))
+    if arr.shape != (r,):
+        raise ShapeError(f"{name}: expected a scalar or {r} values (one per tracked output), found shape {arr.shape}")
+    return arr
+
+
+def _time(n_samples: int, dt: float | None) -> np.ndarray:
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
+        raise ShapeError(f"n_samples: expected a positive integer, found {n_samples!r}")
+    k = np.arange(int(n_samples), dtype=float)
+    return k if dt is None else k * v.positive_scalar("dt", dt)
+
+
+def constant(n_samples: int, value, *, r: int | None = None) -> np.ndarray:
+    """:math:`r_k = r_\\infty` for every k (the constant reference of Theorems 1–3)."""
+    val = np.atleast_1d(np.asarray(value, dtype=float))
+    r = val.size if r is None else r
+    return np.tile(_per_output("value", val, r), (int(n_samples), 1))
+
+
+def step(n_samples: int, value, *, r: int | None = None, start=0.0, initial=0.0, dt: float | None = None) -> np.ndarray:
+    """:math:`r_k = \\text{initial}` for :math:`t_k < \\text{start}`, ``value`` afterwards."""
+    val = np.atleast_1d(np.asarray(value, dtype=float))
+    r = val.size if r is None else r
+    t = _time(n_samples, dt)
+    val, start, initial = (_per_output(nm, x, r) for nm, x in (("value", val), ("start", start), ("initial", initial)))
+    return np.where(t[:, None] >= start[None, :], val[None, :], initial[None, :])
+
+
+def ramp(n_samples: int, slope, *, r: int | None = None, offset=0.0, start=0.0, dt: float | None = None) -> np.ndarray:
+    """:math:`r_k = \\text{offset} + \\text{slope}\\cdot\\max(t_k - \\text{start}, 0)`.
+
+    With ``start = 0`` this is an exact ramp: :math:`r_{k+2} = 2 r_{k+1} - r_k` for every k, so the
+    extrapolation (17) is exact.
+    """
+    sl = np.atleast_1d(np.asarray(slope, dtype=float))
+    r = sl.size if r is None else r
+    t = _time(n_samples, dt)
+    sl, off, st = (_per_output(nm, x, r) for nm, x in (("slope", sl), ("offset", offset), ("start", start)))
+    return off[None, :] + sl[None, :] * np.maximum(t[:, None] - st[None, :], 0.0)
+
+
+def ramp_then_hold(n_samples: int, slope, *, hold, r: int | None = None, offset=0.0, start=0.0,
+                   dt: float | None = None) -> np.ndarray:
+    """A ramp from ``start`` that becomes constant at time ``hold`` (the paper's velocity references)."""
+    sl = np.atleast_1d(np.asarray(slope, dtype=float))
+    r = sl.size if r is None else r
+    t = _time(n_samples, dt)
+    sl, off, st, ho = (_per_output(nm, x, r) for nm, x in
+                       (("slope", sl), ("offset", offset), ("start", start), ("hold", hold)))
+    if np.any(ho < st):
+        raise InputError(f"hold: expected hold >= start, found hold {ho} < start {st}")
+    tt = np.clip(t[:, None], st[None, :], ho[None, :]) - st[None, :]
+    return off[None, :] + sl[None, :] * tt
+
+
+def sinusoid(n_samples: int, amplitude, *, period, r: int | None = None, phase=0.0, offset=0.0,
+             dt: float | None = None) -> np.ndarray:
+    """:math:`r_k = \\text{offset} + \\text{amplitude}\\cdot\\sin(2\\pi t_k/\\text{period} + \\text{phase})`."""
+    am = np.atleast_1d(np.asarray(amplitude, dtype=float))
+    r = am.size if r is None else r
+    t = _time(n_samples, dt)
+    am, pe, ph, off = (_per_output(nm, x, r) for nm, x in
+                       (("amplitude", am), ("period", period), ("phase", phase), ("offset", offset)))
+    if np.any(pe <= 0):
+        raise InputError(f"period: expected positive, found {pe}")
+    return off[None, :] + am[None, :] * np.sin(2 * np.pi * t[:, None] / pe[None, :] + ph[None, :])
+
+
+def as_reference(array, r: int) -> np.ndarray:
+    """Validate a user reference array: shape ``(K + 1, r)``, finite (a 1-D array is allowed when r = 1)."""
+    arr = v.as_array("reference", array, ndim=(1, 2))
+    if arr.ndim == 1:
+        if r != 1:
+            raise ShapeError(f"reference: expected shape (K + 1, {r}) (rows r_0 … r_K), found {arr.shape}")
+        arr = arr[:, None]
+    if arr.shape[1] != r:
+        raise ShapeError(f"reference: expected shape (K + 1, {r}) (rows r_0 … r_K), found {arr.shape}")
+    return arr
+
+
+REFERENCE_KINDS: dict[str, Callable[..., np.ndarray]] = {
+    "constant": constant,
+    "step": step,
+    "ramp": ramp,
+    "ramp_then_hold": ramp_then_hold,
+    "sinusoid": sinusoid,
+}
+
+
+def make_reference(kind: str, n_samples: int, r: int, **params) -> np.ndarray:
+    """Build a reference by name (``constant``, ``step``, ``ramp``, ``ramp_then_hold``, ``sinusoid``)."""
+    try:
+        fn = REFERENCE_KINDS[kind]
+    except KeyError:
+        raise InputError(f"reference kind: expected one of {sorted(REFERENCE_KINDS)}, found {kind!r}") from None
+    first = {"constant": "value", "step": "value", "ramp": "slope", "ramp_then_hold": "slope",
+             "sinusoid": "amplitude"}[kind]
+    if first not in params:
+        raise InputError(f"reference {kind}: expected parameter {first!r}, found {sorted(params)}")
+    try:
+        return fn(n_samples, params.pop(first), r=r, **params)
+    except TypeError as exc:
+        raise InputError(f"reference {kind}: bad parameters {sorted(params)}: {exc}") from None
