@@ -1,0 +1,1 @@
+"""Theorem checks (Theorems 1–3, extrapolation, ramps, Table I)."""
