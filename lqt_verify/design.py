@@ -175,14 +175,21 @@ def dc_gain(problem: TrackingProblem, Kx) -> np.ndarray:
     return problem.Cr @ np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
 
 
-def _rank_F(F) -> tuple[int, np.ndarray, float]:
+def _rank_F(F, scale: float | None = None) -> tuple[int, np.ndarray, float]:
+    """Numerical rank of F relative to ``max(σ_max(F), scale)``.
+
+    A threshold relative to σ_max(F) alone cannot detect a rank deficiency of a 1×1 (or any
+    min(r, m) = 1) F: F ≈ 1e-17 would count as rank 1. ``scale`` is the size F would have without
+    cancellation, ‖C_r‖₂·‖(I − A + B Kx)⁻¹B‖₂ (see :func:`design`).
+    """
     s = np.linalg.svd(F, compute_uv=False)
-    thresh = tol.RANK_RTOL * max(F.shape) * (s[0] if s.size else 0.0)
+    ref = max(float(s[0]) if s.size else 0.0, 0.0 if scale is None else float(scale))
+    thresh = tol.RANK_RTOL * max(F.shape) * ref
     rank = int(np.count_nonzero(s > thresh))
     return rank, s, thresh
 
 
-def steady_state_inverse(F, *, case: str) -> np.ndarray:
+def steady_state_inverse(F, *, case: str, scale: float | None = None) -> np.ndarray:
     """The matrix :math:`M` of (16): a right/left/pseudo inverse of F chosen by the case of (14).
 
     .. math::
@@ -193,15 +200,19 @@ def steady_state_inverse(F, *, case: str) -> np.ndarray:
     Holds only when :math:`\\operatorname{rank} F = \\min(r, m)`. The paper claims this always; it fails
     exactly when (A, B, C_r) has an invariant zero at z = 1.
 
+    ``scale`` (optional) is the norm F would have without cancellation,
+    ‖C_r‖₂·‖(I − A + B Kx)⁻¹B‖₂; :func:`design` passes it. Without it the rank test is relative
+    to σ_max(F) only, which cannot see a rank deficiency when min(r, m) = 1.
+
     Raises
     ------
     RankDeficientFError
         ``rank F < min(r, m)`` relative to the tolerance
-        ``RANK_RTOL·max(r, m)·σ_max(F)``: no M with F M = I (or FᵀF invertible) exists.
+        ``RANK_RTOL·max(r, m)·max(σ_max(F), scale)``: no M with F M = I (or FᵀF invertible) exists.
     """
     F = np.asarray(F, dtype=float)
     r, m = F.shape
-    rank, s, thresh = _rank_F(F)
+    rank, s, thresh = _rank_F(F, scale)
     expected = min(r, m)
     if rank < expected:
         raise RankDeficientFError(
@@ -340,10 +351,13 @@ def design(problem: TrackingProblem) -> Tracker:
     Kx = state_feedback_gain(A, B, R, P)
     KQ = reference_gain(problem, P)
     I_minus_phi = _closed_loop_at_one(problem, Kx)
-    F = problem.Cr @ np.linalg.solve(I_minus_phi, B)
-    M = steady_state_inverse(F, case=problem.case)
+    X = np.linalg.solve(I_minus_phi, B)
+    F = problem.Cr @ X
+    # the norm F would have without cancellation: an invariant zero at z = 1 makes F ≈ 0 relative to it
+    F_scale = float(np.linalg.norm(problem.Cr, 2) * np.linalg.norm(X, 2))
+    M = steady_state_inverse(F, case=problem.case, scale=F_scale)
     KS = feedforward_gain(KQ, M)
-    rank, s, _ = _rank_F(F)
+    rank, s, _ = _rank_F(F, F_scale)
     FM = F @ M
     certs = Certificates(
         dare_residual=dare_residual(A, B, Q, R, P),
