@@ -1,1 +1,159 @@
-"""Certificate checks of the design: DARE, closed-loop stability, (12), rank F."""
+"""Certificate checks of the design: the DARE (9), closed-loop stability, (12), and rank F of (14)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import tolerances as tol
+from ..design import dare_residual
+from ..errors import NumericalError
+from ..results import CONFIRMED, ERROR, REFUTED
+from . import check
+from ._common import new_result, partial_design
+
+#: iterations allowed for the independent Riccati value iteration
+_MAX_RICCATI_ITERATIONS = 200_000
+
+
+def riccati_value_iteration(A, B, Q, R, *, rtol: float = 1e-13, max_iter: int = _MAX_RICCATI_ITERATIONS):
+    """Iterate the finite-horizon Riccati map of (7) from P_N = Q until it stops changing.
+
+    This is the limit "k → ∞" of (7) by which Section IV obtains (9); it shares no code with
+    :func:`scipy.linalg.solve_discrete_are` and so is an independent computation of P.
+    Returns (P, iterations).
+    """
+    P = Q.copy()
+    for it in range(1, max_iter + 1):
+        G = R + B.T @ P @ B
+        Pn = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A)
+        Pn = 0.5 * (Pn + Pn.T)
+        if np.linalg.norm(Pn - P) <= rtol * np.linalg.norm(Pn):
+            return Pn, it
+        P = Pn
+    return P, max_iter
+
+
+@check("dare_certificate", claim="P of (9) solves the DARE and is the limit of the finite-horizon recursion (7); "
+       "P is positive semidefinite.", equations="(7), (9)")
+def dare_certificate(variant):
+    res = new_result("dare_certificate")
+    p = variant.problem
+    try:
+        d = partial_design(p)
+    except NumericalError as exc:
+        res.reason = f"{type(exc).__name__}: {exc}"
+        return res
+    resid = dare_residual(p.A, p.B, p.Q, p.R, d.P)
+    res.measure("relative DARE residual", resid, tol.DARE_RESIDUAL_RTOL)
+    eigP = np.linalg.eigvalsh(d.P)
+    res.measure("min eig(P) / max eig(P)", eigP[0] / max(eigP[-1], np.finfo(float).tiny), -tol.PSD_RTOL, ">=")
+    Pvi, iters = riccati_value_iteration(p.A, p.B, p.Q, p.R)
+    rd = tol.rel_diff(Pvi, d.P)
+    res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, tol.FORMULA_RTOL * max(1.0, np.linalg.cond(d.P) ** 0.5),
+                note=f"value iteration of (7) converged in {iters} iterations; tolerance scaled by √cond(P)")
+    res.verdict = CONFIRMED if all(m.passed for m in res.measurements if m.passed is not None) else REFUTED
+    if res.verdict == REFUTED:
+        res.reason = "a DARE certificate failed: see the measurements"
+    return res
+
+
+@check("closed_loop_stable", claim="The LQ state feedback places all closed-loop poles of φ = A − B·Kx strictly "
+       "inside the unit circle.", equations="(9), (12)")
+def closed_loop_stable(variant):
+    res = new_result("closed_loop_stable")
+    p = variant.problem
+    try:
+        d = partial_design(p)
+    except NumericalError as exc:
+        res.reason = f"{type(exc).__name__}: {exc}"
+        return res
+    eig = np.linalg.eigvals(d.phi)
+    rho = float(np.max(np.abs(eig)))
+    res.measure("spectral radius ρ(A − B·Kx)", rho, 1 - tol.STABILITY_MARGIN, "<")
+    # independent certificate: a positive definite Lyapunov solution of φᵀXφ − X + I = 0 exists iff ρ < 1
+    import scipy.linalg as sla
+
+    X = sla.solve_discrete_lyapunov(d.phi.T, np.eye(p.n))
+    lyap_res = np.linalg.norm(d.phi.T @ X @ d.phi - X + np.eye(p.n)) / (1 + np.linalg.norm(X))
+    res.measure("Lyapunov residual ‖φᵀXφ − X + I‖/(1+‖X‖)", lyap_res, tol.FORMULA_RTOL * p.n)
+    res.measure("min eig(X) of the Lyapunov certificate", float(np.linalg.eigvalsh(0.5 * (X + X.T))[0]), 0.0, ">")
+    res.details["eigenvalues"] = {"re": eig.real.tolist(), "im": eig.imag.tolist()}
+    ok = all(m.passed for m in res.measurements if m.passed is not None)
+    res.verdict = CONFIRMED if ok else REFUTED
+    if not ok:
+        res.reason = f"closed loop not certified stable: ρ = {rho:.6g}"
+    return res
+
+
+@check("eq12_nonsingular", claim="det(I − A + B·Kx) ≠ 0, so the steady state (11) exists; it equals the "
+       "closed-loop characteristic polynomial at z = 1.", equations="(11), (12)")
+def eq12_nonsingular(variant):
+    res = new_result("eq12_nonsingular")
+    p = variant.problem
+    try:
+        d = partial_design(p)
+    except NumericalError as exc:
+        # _closed_loop_at_one raises SingularSteadyStateError exactly when (12) fails
+        res.verdict = REFUTED if "I − A + B·Kx" in str(exc) else ERROR
+        res.reason = f"{type(exc).__name__}: {exc}"
+        return res
+    M = np.eye(p.n) - d.phi
+    s = np.linalg.svd(M, compute_uv=False)
+    res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], 1 / tol.MAX_CONDITION, ">")
+    det = float(np.linalg.det(M))
+    charpoly_at_1 = float(np.real(np.prod(1.0 - np.linalg.eigvals(d.phi))))
+    res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), 1e-300),
+                tol.FORMULA_RTOL * p.n * float(np.linalg.cond(M)),
+                note="(12): det(zI − φ) at z = 1 from the eigenvalues vs the determinant")
+    res.measure("φ_c(1) = det(I − A + B Kx)", det, relation="info")
+    ok = all(m.passed for m in res.measurements if m.passed is not None)
+    res.verdict = CONFIRMED if ok else REFUTED
+    return res
+
+
+def rosenbrock_rank_at_one(problem) -> tuple[int, np.ndarray]:
+    """Rank of the Rosenbrock system matrix [[A − I, B], [C_r, 0]] at z = 1 (SVD, relative tolerance).
+
+    Normal rank is n + min(r, m); a drop means an invariant zero of (A, B, C_r) at z = 1. State feedback
+    does not move invariant zeros, so rank F = rank(Rosenbrock at 1) − n whenever I − φ is invertible.
+    """
+    n, m, r = problem.n, problem.m, problem.r
+    Rb = np.block([[problem.A - np.eye(n), problem.B], [problem.Cr, np.zeros((r, m))]])
+    s = np.linalg.svd(Rb, compute_uv=False)
+    thresh = tol.RANK_RTOL * max(Rb.shape) * s[0]
+    return int(np.count_nonzero(s > thresh)), s
+
+
+@check("rank_F", claim="rank(F) = min(r, m) for F = C_r (I − A + B·Kx)^-1 B (Section IV, after (14)).",
+       equations="(14)")
+def rank_F(variant):
+    res = new_result("rank_F")
+    p = variant.problem
+    try:
+        d = partial_design(p)
+    except NumericalError as exc:
+        res.reason = f"{type(exc).__name__}: {exc}"
+        return res
+    s = np.linalg.svd(d.F, compute_uv=False)
+    thresh = tol.RANK_RTOL * max(d.F.shape) * s[0] if s[0] > 0 else 0.0
+    rank = int(np.count_nonzero(s > thresh)) if s[0] > 0 else 0
+    expected = min(p.r, p.m)
+    res.measure("rank(F)", rank, expected, ">=", note=f"expected min(r, m) = {expected}; singular-value "
+                f"threshold {thresh:.3g}")
+    res.measure("σ_min(F)/σ_max(F)", (s[-1] / s[0]) if s[0] > 0 else 0.0, tol.RANK_RTOL * max(d.F.shape), ">")
+    rk_rb, s_rb = rosenbrock_rank_at_one(p)
+    res.measure("rank([[A − I, B], [C_r, 0]]) − n (independent)", rk_rb - p.n, relation="info",
+                note="should equal rank F: an invariant zero at z = 1 lowers both")
+    res.measure("rank F − (rank Rosenbrock − n)", abs(rank - (rk_rb - p.n)), 0, "<=")
+    res.details["singular_values_F"] = s.tolist()
+    if abs(rank - (rk_rb - p.n)) != 0:
+        res.verdict = ERROR
+        res.reason = "rank F and the Rosenbrock rank test disagree: our analysis is inconsistent"
+    elif rank == expected:
+        res.verdict = CONFIRMED
+    else:
+        res.verdict = REFUTED
+        res.reason = (f"rank F = {rank} < min(r, m) = {expected} (σ(F) = {np.array2string(s, precision=3)}): "
+                      "(A, B, C_r) has an invariant zero at z = 1 (the Rosenbrock matrix at z = 1 loses rank too), "
+                      "so the claim rank F = min(r, m) is false in general")
+    return res

@@ -1,0 +1,69 @@
+"""Helpers shared by the check modules."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import tolerances as tol
+from ..design import Tracker, _closed_loop_at_one, design, solve_dare, state_feedback_gain
+from ..errors import NumericalError
+from ..results import ERROR, NOT_APPLICABLE, CheckResult
+from . import CHECKS
+
+__all__ = ["new_result", "PartialDesign", "partial_design", "tracker_or_na", "settle_index"]
+
+
+def new_result(check_id: str) -> CheckResult:
+    """A result for ``check_id`` with the registered claim/equations; verdict to be set by the check."""
+    _, claim, eqs = CHECKS[check_id]
+    return CheckResult(id=check_id, claim=claim, equations=eqs, verdict=ERROR)
+
+
+@dataclass(frozen=True, eq=False)
+class PartialDesign:
+    """P, Kx, F of a problem computed step by step, so that checks can inspect F even when (14) fails."""
+
+    P: np.ndarray
+    Kx: np.ndarray
+    phi: np.ndarray
+    F: np.ndarray
+    tracker: Tracker | None
+    error: Exception | None
+
+
+def partial_design(problem) -> PartialDesign:
+    P = solve_dare(problem.A, problem.B, problem.Q, problem.R)
+    Kx = state_feedback_gain(problem.A, problem.B, problem.R, P)
+    phi = problem.A - problem.B @ Kx
+    F = problem.Cr @ np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
+    try:
+        tr, err = design(problem), None
+    except NumericalError as exc:
+        tr, err = None, exc
+    return PartialDesign(P=P, Kx=Kx, phi=phi, F=F, tracker=tr, error=err)
+
+
+def tracker_or_na(variant, res: CheckResult) -> Tracker | None:
+    """``design(problem)``, or None after marking ``res`` not-applicable with the reason."""
+    try:
+        return design(variant.problem)
+    except NumericalError as exc:
+        res.verdict = NOT_APPLICABLE
+        res.reason = (f"the tracker of (9)/(14) does not exist for this model: {type(exc).__name__}: {exc}")
+        return None
+
+
+def settle_index(err_norms: np.ndarray, floor: float) -> int | None:
+    """First index after which ``err_norms`` stays below ``floor`` (None if never)."""
+    above = np.nonzero(err_norms > floor)[0]
+    if above.size == 0:
+        return 0
+    k = int(above[-1]) + 1
+    return k if k < err_norms.size else None
+
+
+def roundoff_floor(*arrays) -> float:
+    """Round-off level for quantities built from ``arrays``: ROUNDOFF_RTOL × their norm scale."""
+    return tol.ROUNDOFF_RTOL * tol.scale(*arrays)
