@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import tolerances as tol
-from ..design import Tracker, _closed_loop_at_one, design, solve_dare, state_feedback_gain
+from ..design import Tracker, _closed_loop_at_one, _rank_F, design, solve_dare, state_feedback_gain
 from ..errors import NumericalError
 from ..results import ERROR, NOT_APPLICABLE, CheckResult
 from . import CHECKS
@@ -29,20 +29,28 @@ class PartialDesign:
     Kx: np.ndarray
     phi: np.ndarray
     F: np.ndarray
+    F_scale: float
+    """‖C_r‖·‖(I − φ)^-1 B‖: the size F would have without cancellation (reference of the rank test)"""
     tracker: Tracker | None
     error: Exception | None
+
+    def rank_F(self) -> tuple[int, np.ndarray, float]:
+        """(rank, singular values, threshold) of F, with the same test as :func:`lqt_verify.design.design`."""
+        return _rank_F(self.F, self.F_scale)
 
 
 def partial_design(problem) -> PartialDesign:
     P = solve_dare(problem.A, problem.B, problem.Q, problem.R)
     Kx = state_feedback_gain(problem.A, problem.B, problem.R, P)
     phi = problem.A - problem.B @ Kx
-    F = problem.Cr @ np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
+    X = np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
+    F = problem.Cr @ X
+    F_scale = float(np.linalg.norm(problem.Cr, 2) * np.linalg.norm(X, 2))
     try:
         tr, err = design(problem), None
     except NumericalError as exc:
         tr, err = None, exc
-    return PartialDesign(P=P, Kx=Kx, phi=phi, F=F, tracker=tr, error=err)
+    return PartialDesign(P=P, Kx=Kx, phi=phi, F=F, F_scale=F_scale, tracker=tr, error=err)
 
 
 def tracker_or_na(variant, res: CheckResult) -> Tracker | None:

@@ -134,13 +134,12 @@ def rank_F(variant):
     except NumericalError as exc:
         res.reason = f"{type(exc).__name__}: {exc}"
         return res
-    s = np.linalg.svd(d.F, compute_uv=False)
-    thresh = tol.RANK_RTOL * max(d.F.shape) * s[0] if s[0] > 0 else 0.0
-    rank = int(np.count_nonzero(s > thresh)) if s[0] > 0 else 0
+    rank, s, thresh = d.rank_F()
     expected = min(p.r, p.m)
     res.measure("rank(F)", rank, expected, ">=", note=f"expected min(r, m) = {expected}; singular-value "
                 f"threshold {thresh:.3g}")
-    res.measure("σ_min(F)/σ_max(F)", (s[-1] / s[0]) if s[0] > 0 else 0.0, tol.RANK_RTOL * max(d.F.shape), ">")
+    res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">",
+                note="relative to the size F would have without cancellation")
     rk_rb, s_rb = rosenbrock_rank_at_one(p)
     res.measure("rank([[A − I, B], [C_r, 0]]) − n (independent)", rk_rb - p.n, relation="info",
                 note="should equal rank F: an invariant zero at z = 1 lowers both")

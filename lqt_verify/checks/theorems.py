@@ -149,10 +149,10 @@ def thm2_zero_error(variant):
         return res
     if d.tracker is None:
         # (14) has no solution. Every steady state of (10) has C_r x∞ = F·(something) ∈ range F.
-        s = np.linalg.svd(d.F, compute_uv=False)
-        Fp = np.linalg.pinv(d.F, rcond=tol.RANK_RTOL * max(d.F.shape))
-        dist = float(np.linalg.norm(r_inf - d.F @ (Fp @ r_inf)) / max(np.linalg.norm(r_inf), 1e-300))
-        res.measure("σ_min(F)/σ_max(F)", (s[-1] / s[0]) if s[0] > 0 else 0.0, tol.RANK_RTOL * max(d.F.shape), ">")
+        rank, s, thresh = d.rank_F()
+        U = np.linalg.svd(d.F)[0][:, :rank]  # orthonormal basis of the numerical range of F
+        dist = float(np.linalg.norm(r_inf - U @ (U.T @ r_inf)) / max(np.linalg.norm(r_inf), 1e-300))
+        res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">")
         res.measure("distance of r∞ from range(F), relative", dist, tol.STEADY_STATE_RTOL,
                     note="any feedforward gives C_r x∞ = F M r∞ ∈ range(F): this is the smallest achievable error")
         if p.r <= p.m and dist > tol.STEADY_STATE_RTOL:
