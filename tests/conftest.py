@@ -1,0 +1,36 @@
+"""pytest configuration: hypothesis profiles for the property-based campaigns.
+
+Profiles
+--------
+``ci`` (default)
+    Derandomized (the same examples every run, so CI is reproducible), no deadline (the first
+    example pays for imports and BLAS warm-up), few examples so that the whole suite stays
+    within its time budget.
+``dev``
+    Derandomized off and many more examples, for a local hunt:
+    ``HYPOTHESIS_PROFILE=dev pytest tests/test_properties.py``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+settings.register_profile(
+    "ci",
+    derandomize=True,
+    deadline=None,
+    max_examples=12,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    print_blob=True,
+)
+settings.register_profile(
+    "dev",
+    derandomize=False,
+    deadline=None,
+    max_examples=300,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    print_blob=True,
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

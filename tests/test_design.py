@@ -1,0 +1,204 @@
+"""Tests of design() — eqs. (9), (11)–(14) — against certificates and independent computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from numpy.testing import assert_allclose
+
+from lqt_verify import TrackingProblem, design, steady_state
+from lqt_verify import tolerances as tol
+from lqt_verify.design import (
+    dare_residual,
+    reference_gain,
+    reference_gain_paper_form,
+    solve_dare,
+    state_feedback_gain,
+    state_feedback_gain_paper_form,
+    steady_state_inverse,
+)
+from lqt_verify.errors import DAREError, NotStabilizingError, RankDeficientFError, UnitCircleUnobservableError
+
+from strategies import CASES, tracking_problems
+
+
+def _residual(A, B, Q, R, P):
+    """DARE (9) residual written out here, independently of lqt_verify.design.dare_residual."""
+    G = R + B.T @ P @ B
+    res = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A) - P
+    return np.linalg.norm(res) / (np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P))
+
+
+def _close(actual, desired, rtol):
+    """assert_allclose with a norm-relative floor, so entries that are ~0 are compared to the matrix scale."""
+    assert_allclose(actual, desired, rtol=rtol, atol=rtol * tol.scale(desired))
+
+
+def _certify(p: TrackingProblem):
+    t = design(p)
+    A, B, Q, R = p.A, p.B, p.Q, p.R
+    # DARE residual (recomputed here), P symmetric positive definite, stabilizing
+    res = _residual(A, B, Q, R, t.P)
+    assert res <= tol.DARE_RESIDUAL_RTOL, f"DARE residual {res:.3g}"
+    assert_allclose(t.certificates.dare_residual, dare_residual(A, B, Q, R, t.P), rtol=tol.FORMULA_RTOL)
+    assert_allclose(t.P, t.P.T, rtol=0, atol=tol.SYMMETRY_RTOL * np.linalg.norm(t.P, 1))
+    eigP = np.linalg.eigvalsh(t.P)
+    # (A, B) stabilizable and Q ⪰ 0: P ⪰ 0; P ≻ 0 needs (Q^½, A) observable, so test ⪰ 0 in general and
+    # ≻ 0 when Q itself is positive definite
+    assert eigP[0] >= -tol.PSD_RTOL * eigP[-1]
+    if np.linalg.eigvalsh(Q)[0] > tol.PSD_RTOL * np.linalg.norm(Q, 2):
+        assert eigP[0] > 0
+    rho = max(abs(np.linalg.eigvals(A - B @ t.Kx)))
+    assert rho < 1 - tol.STABILITY_MARGIN
+    assert_allclose(t.certificates.spectral_radius, rho, rtol=tol.FORMULA_RTOL)
+    # F recomputed from its definition (14), M a left/right inverse as the case requires
+    F = p.Cr @ np.linalg.solve(np.eye(p.n) - A + B @ t.Kx, B)
+    _close(t.F, F, tol.FORMULA_RTOL)
+    if p.r <= p.m:
+        _close(F @ t.M, np.eye(p.r), tol.FM_IDENTITY_RTOL * np.linalg.cond(F))
+    else:
+        _close(t.M @ F, np.eye(p.m), tol.FM_IDENTITY_RTOL * np.linalg.cond(F))
+    assert t.certificates.rank_F == min(p.r, p.m) == np.linalg.matrix_rank(F)
+    return t
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_certificates_on_many_systems(case):
+    @given(tracking_problems(case))
+    def run(p):
+        assert p.case == case
+        _certify(p)
+
+    run()
+
+
+@given(tracking_problems())
+def test_paper_forms_of_Kx_and_KQ_agree_with_stable_forms(p):
+    """(7)/(9) as printed (with R⁻¹ and [I + B R⁻¹ Bᵀ P]⁻¹) equal the push-through forms used by design."""
+    t = design(p)
+    # the paper's forms invert R and I + B R⁻¹ Bᵀ P: their rounding error is ~eps·cond, so the
+    # comparison at FORMULA_RTOL is meaningful only when that product is far below it
+    cond = np.linalg.cond(p.R) * np.linalg.cond(np.eye(p.n) + p.B @ np.linalg.solve(p.R, p.B.T) @ t.P)
+    assume(cond * tol.EPS < 1e-2 * tol.FORMULA_RTOL)
+    _close(state_feedback_gain_paper_form(p.A, p.B, p.R, t.P), t.Kx, tol.FORMULA_RTOL)
+    _close(reference_gain_paper_form(p, t.P), t.KQ, tol.FORMULA_RTOL)
+    # and the public stable-form functions reproduce the design's gains
+    _close(state_feedback_gain(p.A, p.B, p.R, t.P), t.Kx, tol.FORMULA_RTOL)
+    _close(reference_gain(p, t.P), t.KQ, tol.FORMULA_RTOL)
+    # Kx of (9) is also the limit of the time-varying gains K_{x_k} of (7): K_{x_k} from P_{k+1} = P
+    # (a fixed point) is Kx, i.e. Kx = (R + BᵀPB)⁻¹BᵀPA solves G Kx = BᵀPA
+    _close((p.R + p.B.T @ t.P @ p.B) @ t.Kx, p.B.T @ t.P @ p.A, tol.FORMULA_RTOL)
+
+
+@given(tracking_problems("square"))
+def test_square_KQ_minus_KS_is_F_inverse_and_franklin_powell_workman_Nbar(p):
+    """r = m: K_Q − K_S = F⁻¹ (14) = N̄ = Nu + Kx Nx of Franklin–Powell–Workman.
+
+    [[A − I, B], [C_r, 0]] [Nx; Nu] = [0; I] is solved here independently of design().
+    """
+    t = design(p)
+    n, m = p.n, p.m
+    Fd = p.Cr @ np.linalg.solve(np.eye(n) - p.A + p.B @ t.Kx, p.B)
+    _close(t.KQ - t.KS, np.linalg.inv(Fd), tol.FORMULA_RTOL * np.linalg.cond(Fd))
+    Ksys = np.block([[p.A - np.eye(n), p.B], [p.Cr, np.zeros((m, m))]])
+    N = np.linalg.solve(Ksys, np.vstack([np.zeros((n, m)), np.eye(m)]))
+    Nx, Nu = N[:n], N[n:]
+    Nbar = Nu + t.Kx @ Nx
+    _close(t.KQ - t.KS, Nbar, tol.FORMULA_RTOL * np.linalg.cond(Ksys) * np.linalg.cond(Fd))
+    # and the steady state (21) is Nx r∞ with u∞ = Nu r∞
+    r_inf = np.arange(1.0, m + 1)
+    x_inf, u_inf = steady_state(t, r_inf)
+    _close(x_inf, Nx @ r_inf, tol.FORMULA_RTOL * np.linalg.cond(Ksys) * np.linalg.cond(Fd))
+    _close(u_inf, Nu @ r_inf, tol.FORMULA_RTOL * np.linalg.cond(Ksys) * np.linalg.cond(Fd))
+
+
+@given(tracking_problems("over"))
+def test_over_M_is_least_squares_inverse(p):
+    """r > m: M = (FᵀF)⁻¹Fᵀ (14 case 2), checked against numpy.linalg.pinv (SVD based)."""
+    t = design(p)
+    _close(t.M, np.linalg.pinv(t.F), tol.FORMULA_RTOL * np.linalg.cond(t.F))
+
+
+@given(tracking_problems("under"))
+def test_under_M_is_pseudo_inverse(p):
+    """r < m: M = pinv(F) (14 case 3) and F M = I."""
+    t = design(p)
+    _close(t.M, np.linalg.pinv(t.F), tol.FORMULA_RTOL * np.linalg.cond(t.F))
+
+
+def test_paper_weights_certificates():
+    """The paper's own weights (Section VI) with R = 1e-6·I on a random 10-state, 4-input plant.
+
+    The paper's model is not public (the quadrotor stand-in is in the catalogue); this checks that
+    the stable forms keep every certificate at the paper's extreme R.
+    """
+    rng = np.random.default_rng(7)
+    n, m = 10, 4
+    A = np.eye(n) + 0.05 * rng.standard_normal((n, n))
+    B = 0.05 * rng.standard_normal((n, m))
+    Cr = np.zeros((4, n))
+    Cr[0, 1] = Cr[1, 2] = Cr[2, 0] = Cr[3, 9] = 1.0
+    p = TrackingProblem(A=A, B=B, Cr=Cr, Q1=[0, 0, 0, 1, 820, 820, 50, 135, 135, 0],
+                        Q2=[1000, 100, 100, 10000], R=[1e-6] * 4)
+    _certify(p)
+
+
+# ------------------------------------------------------------------- documented failures
+def test_issue2_example_scipy_non_stabilizing_P():
+    """A = diag(1, 0.5), Q = diag(0, 1): the mode at 1 is unobservable in Q.
+
+    scipy returns a P without error, but A − B Kx keeps the eigenvalue 1 (measured here);
+    TrackingProblem rejects the data and solve_dare raises.
+    """
+    import scipy.linalg as sla
+
+    A = np.diag([1.0, 0.5])
+    B = np.array([[1.0], [1.0]])
+    Q = np.diag([0.0, 1.0])
+    R = np.eye(1)
+    P = sla.solve_discrete_are(A, B, Q, R)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    assert max(abs(np.linalg.eigvals(A - B @ K))) >= 1 - tol.STABILITY_MARGIN  # the silent failure exists
+    with pytest.raises((NotStabilizingError, DAREError), match="stabiliz|residual"):
+        solve_dare(A, B, Q, R)
+    with pytest.raises(UnitCircleUnobservableError, match=r"unit circle.*1\+0j"):
+        TrackingProblem(A=A, B=B, Cr=[[0.0, 1.0]], Q1=[0.0, 0.0], Q2=[1.0], R=[1.0])
+
+
+def _zero_at_one_square_2x2():
+    """A 3-state, 2-input, 2-output plant whose first tracked output has zero DC gain from both inputs."""
+    A = np.diag([0.5, 0.8, 0.3])
+    B = np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    G0 = np.linalg.solve(np.eye(3) - A, B)  # open-loop DC map to the state
+    c1 = np.linalg.svd(G0.T)[2][-1]  # c1 G0 = 0: left null vector
+    return A, B, np.vstack([c1, [0.0, 1.0, 0.0]])
+
+
+@pytest.mark.parametrize("plant", ["issue2-siso", "square-2x2"])
+def test_invariant_zero_at_one_raises(plant):
+    """An invariant zero at z = 1 makes F rank deficient: design must raise, never return a huge M.
+
+    The zero is checked independently: det [[A − I, B], [C_r, 0]] = 0 (Rosenbrock matrix at z = 1)
+    relative to its scale, while the plant itself is a valid problem.
+    """
+    if plant == "issue2-siso":
+        A, B, Cr = np.diag([0.5, 0.8]), np.array([[1.0], [1.0]]), np.array([[0.5, -0.2]])
+    else:
+        A, B, Cr = _zero_at_one_square_2x2()
+    n, m, r = A.shape[0], B.shape[1], Cr.shape[0]
+    rosen = np.block([[A - np.eye(n), B], [Cr, np.zeros((r, m))]])
+    s = np.linalg.svd(rosen, compute_uv=False)
+    assert s[-1] <= tol.ROUNDOFF_RTOL * s[0]
+    p = TrackingProblem(A=A, B=B, Cr=Cr, Q1=np.ones(n), Q2=np.ones(r), R=np.ones(m))
+    with pytest.raises(RankDeficientFError, match="invariant zero at z = 1") as info:
+        design(p)
+    assert info.value.rank < info.value.expected_rank == min(r, m)
+
+
+def test_steady_state_inverse_scale_argument():
+    """Without a scale, a 1×1 F is always 'full rank' relative to itself; with the scale it is not."""
+    F = np.array([[1e-17]])
+    steady_state_inverse(F, case="square")  # no information to decide: accepted
+    with pytest.raises(RankDeficientFError, match="invariant zero"):
+        steady_state_inverse(F, case="square", scale=1.0)

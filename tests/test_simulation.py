@@ -1,0 +1,211 @@
+"""simulate(): laws (15) and (17), end handling, and the estimator (24)."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+from lqt_verify import design, estimator_from_gain, estimator_from_poles, kalman_estimator, simulate
+from lqt_verify import tolerances as tol
+from lqt_verify.errors import InputError, ShapeError
+from lqt_verify.references import constant, ramp
+
+from strategies import separated_poles, tracking_problems
+
+
+def _close(actual, desired, rtol=tol.FORMULA_RTOL, scale=None):
+    assert_allclose(actual, desired, rtol=rtol, atol=rtol * (tol.scale(desired) if scale is None else scale))
+
+
+def _ff(traj, tracker):
+    """The feedforward part u_k + Kx x_k of the law actually applied."""
+    return traj.u + traj.x[:-1] @ tracker.Kx.T
+
+
+@given(tracking_problems(), st.integers(0, 2**31 - 1))
+def test_constant_reference_preview_equals_extrapolation(p, seed):
+    """For r_k = r∞, (17) is (15): identical trajectories."""
+    rng = np.random.default_rng(seed)
+    t = design(p)
+    ref = constant(30, rng.standard_normal(p.r))
+    x0 = rng.standard_normal(p.n)
+    a = simulate(p, t, ref, x0, law="preview")
+    b = simulate(p, t, ref, x0, law="extrapolation")
+    sc = tol.scale(a.x, ref)
+    _close(b.x, a.x, scale=sc)
+    _close(b.u, a.u, scale=tol.scale(a.u))
+    # and both follow x_{k+1} = φ x_k + B M r∞ (16)/(18), recomputed here
+    x = x0.copy()
+    for k in range(30 - 1):
+        x = t.phi @ x + p.B @ (t.M @ ref[0])
+        _close(a.x[k + 1], x, scale=sc)
+
+
+@given(tracking_problems(), st.integers(0, 2**31 - 1))
+def test_exact_ramp_extrapolation_is_exact(p, seed):
+    """A ramp from k = 0 satisfies r_{k+2} = 2 r_{k+1} − r_k, so (17) reproduces (15).
+
+    Except at the very end: the preview law holds r_{K+1} := r_K, which breaks the ramp, so
+    u_{K−1} differs by exactly K_S (r_K − r_{K−1}) and x_K by B times that.
+    """
+    rng = np.random.default_rng(seed)
+    t = design(p)
+    K = 25
+    slope = rng.standard_normal(p.r)
+    ref = ramp(K + 1, slope, offset=rng.standard_normal(p.r))
+    x0 = rng.standard_normal(p.n)
+    a = simulate(p, t, ref, x0, law="preview")
+    b = simulate(p, t, ref, x0, law="extrapolation")
+    assert a.held_samples == 1 and b.held_samples == 0
+    sc = tol.scale(a.x, ref)
+    _close(b.x[:K], a.x[:K], scale=sc)
+    _close(b.u[:K - 1], a.u[:K - 1], scale=tol.scale(a.u))
+    du = a.u[K - 1] - b.u[K - 1]
+    _close(du, t.KS @ (ref[K] - ref[K - 1]), scale=tol.scale(a.u))
+    _close(a.x[K] - b.x[K], p.B @ du, scale=sc)
+
+
+@given(tracking_problems(), st.integers(0, 2**31 - 1), st.integers(2, 10))
+def test_ramp_with_kink(p, seed, s):
+    """Ramp starting at sample s > 0: r_{k+2} − 2 r_{k+1} + r_k = slope at k = s − 1 only.
+
+    So the laws' feedforward terms differ at k = s − 1 (by K_S·slope) and at the held last sample,
+    and agree everywhere else; the states coincide up to x_s and then differ by the decaying
+    transient φ^{k−s} (x^pre_s − x^ext_s).
+    """
+    rng = np.random.default_rng(seed)
+    t = design(p)
+    K = 30
+    slope = rng.standard_normal(p.r)
+    ref = ramp(K + 1, slope, start=s)
+    x0 = rng.standard_normal(p.n)
+    a = simulate(p, t, ref, x0, law="preview")
+    b = simulate(p, t, ref, x0, law="extrapolation")
+    fa, fb = _ff(a, t), _ff(b, t)
+    sc_u = tol.scale(fa, a.u)
+    sc_x = tol.scale(a.x, ref)
+    ext = np.vstack([ref, ref[-1:]])  # the preview law's r_{K+1} := r_K
+    second_diff = ext[2:] - 2 * ext[1:-1] + ext[:-2]  # row k is r_{k+2} − 2 r_{k+1} + r_k, k = 0 … K−1
+    big = np.linalg.norm(second_diff, axis=1) > tol.ROUNDOFF_RTOL * tol.scale(ref)
+    assert list(np.flatnonzero(big)) == [s - 1, K - 1]
+    _close(second_diff[s - 1], slope, scale=tol.scale(slope))
+    _close(second_diff[K - 1], -slope, scale=tol.scale(slope))
+    # (15) − (17) = −K_S (r_{k+2} − r̂_{k+2}) = −K_S·second difference, at every k
+    _close(fa - fb, -second_diff @ t.KS.T, scale=sc_u)
+    mask = ~big
+    _close(fa[mask], fb[mask], scale=sc_u)
+    _close(b.x[:s], a.x[:s], scale=sc_x)
+    d = a.x[s] - b.x[s]
+    _close(d, -p.B @ (t.KS @ slope), scale=sc_x)
+    for k in range(s, K):
+        _close(a.x[k] - b.x[k], np.linalg.matrix_power(t.phi, k - s) @ d, scale=sc_x)
+
+
+def test_end_handling_and_bad_law():
+    from lqt_verify.catalogue import double_integrator
+
+    v = double_integrator()
+    p, t = v.problem, design(v.problem)
+    ref = ramp(11, [0.1])
+    a = simulate(p, t, ref, v.x0, law="preview")
+    assert a.held_samples == 1
+    assert a.x.shape == (11, 2) and a.u.shape == (10, 1) and a.e.shape == (11, 1)
+    # u_{K−1} used r_{K+1} := r_K
+    u_last = -t.Kx @ a.x[9] + t.KQ @ ref[10] - t.KS @ ref[10]
+    _close(a.u[9], u_last)
+    _close(a.e, a.x @ p.Cr.T - ref, scale=tol.scale(a.x, ref))
+    with pytest.raises(InputError, match="law: expected one of"):
+        simulate(p, t, ref, v.x0, law="lookahead")
+    with pytest.raises(ShapeError, match=r"reference: expected shape \(K \+ 1, 1\)"):
+        simulate(p, t, np.zeros((5, 3)), v.x0)
+    with pytest.raises(ShapeError, match=r"x0: expected shape \(2,\)"):
+        simulate(p, t, ref, np.zeros(3))
+    with pytest.raises(InputError, match="law: expected 'preview'"):
+        t.control(v.x0, ref[0], ref[1], ref[2], law="bogus")
+
+
+# ---------------------------------------------------------------------------- estimator (24)
+@given(tracking_problems(measured=True), st.data())
+def test_estimator_noise_free(p, data):
+    """No noise and x̂0 prior = x0: x̂_k = x_k; otherwise x^e_{k+1} = (I − L_o C) A x^e_k (24)."""
+    t = design(p)
+    poles = data.draw(separated_poles(p.n))
+    est = estimator_from_poles(p, poles)
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
+    ref = rng.standard_normal((21, p.r))
+    x0 = rng.standard_normal(p.n)
+    a = simulate(p, t, ref, x0, estimator=est, xhat0=x0, noise=False)
+    _close(a.xhat, a.x, scale=tol.scale(a.x))
+    xbar0 = rng.standard_normal(p.n)
+    b = simulate(p, t, ref, x0, estimator=est, xhat0=xbar0, noise=False)
+    E = (np.eye(p.n) - est.L @ p.C) @ p.A
+    xe = (np.eye(p.n) - est.L @ p.C) @ (xbar0 - x0)
+    sc = tol.scale(b.x, b.xhat)
+    for k in range(21):
+        _close(b.estimation_error[k], xe, scale=sc)
+        xe = E @ xe
+
+
+@given(tracking_problems(measured=True), st.data())
+def test_pole_placement_places_requested_eigenvalues(p, data):
+    poles = data.draw(separated_poles(p.n))
+    est = estimator_from_poles(p, poles)
+    got = np.sort_complex(np.linalg.eigvals(est.error_matrix(p.A)))
+    # separated real poles (gap 0.1) are well conditioned; place_poles is accurate to ~1e-8 on these
+    _close(got, np.sort_complex(poles.astype(complex)), rtol=tol.STEADY_STATE_RTOL, scale=1.0)
+
+
+def test_kalman_gain_matches_dlqe_and_riccati_iteration():
+    """kalman_estimator returns the filter-form gain L_o = Σ Cᵀ (C Σ Cᵀ + V)⁻¹.
+
+    python-control's dlqe returns the predictor-form gain A Σ Cᵀ (C Σ Cᵀ + V)⁻¹ (it calls
+    dare(Aᵀ, Cᵀ, G W Gᵀ, V) and returns the transposed DARE gain), so A·L_o must equal it. An
+    independent fixed-point iteration of the filter Riccati recursion gives Σ and L_o too.
+    """
+    rng = np.random.default_rng(3)
+    from lqt_verify import TrackingProblem
+
+    n, p_ = 4, 2
+    A = rng.standard_normal((n, n))
+    A *= 0.9 / max(abs(np.linalg.eigvals(A)))
+    B = rng.standard_normal((n, 1))
+    C = rng.standard_normal((p_, n))
+    prob = TrackingProblem(A=A, B=B, Cr=C[:1], C=C, Q1=np.ones(n), Q2=[1.0], R=[1.0])
+    W = np.diag([0.1, 0.2, 0.05, 0.3])
+    V = np.diag([0.01, 0.02])
+    est = kalman_estimator(prob, W, V)
+    L_dlqe, S_dlqe, _ = control.dlqe(A, np.eye(n), C, W, V)
+    _close(A @ est.L, L_dlqe)
+    S = W.copy()
+    for _ in range(2000):
+        S_new = A @ S @ A.T - A @ S @ C.T @ np.linalg.solve(C @ S @ C.T + V, C @ S @ A.T) + W
+        if np.linalg.norm(S_new - S) <= tol.EPS * np.linalg.norm(S):
+            break
+        S = S_new
+    _close(S, S_dlqe, rtol=tol.STEADY_STATE_RTOL)
+    _close(est.L, S @ C.T @ np.linalg.inv(C @ S @ C.T + V), rtol=tol.STEADY_STATE_RTOL)
+    assert est.spectral_radius(A) < 1
+
+
+def test_noisy_simulation_is_seeded_and_gain_validation():
+    from lqt_verify import TrackingProblem
+
+    A = np.array([[1.0, 0.1], [0.0, 1.0]])
+    p = TrackingProblem(A=A, B=[[0.005], [0.1]], Cr=[[1.0, 0.0]], C=[[1.0, 0.0]], Q1=[0, 1], Q2=[10], R=[0.1])
+    t = design(p)
+    est = kalman_estimator(p, W=np.diag([1e-4, 1e-4]), V=[[1e-3]])
+    ref = constant(50, [1.0])
+    a = simulate(p, t, ref, np.zeros(2), estimator=est, seed=5)
+    b = simulate(p, t, ref, np.zeros(2), estimator=est, seed=5)
+    c = simulate(p, t, ref, np.zeros(2), estimator=est, seed=6)
+    assert np.array_equal(a.x, b.x) and not np.array_equal(a.x, c.x)
+    with pytest.raises(ShapeError, match=r"L: expected shape \(2, 1\)"):
+        estimator_from_gain(p, np.zeros((2, 2)))
+    with pytest.raises(RuntimeError, match="spectral radius"):
+        estimator_from_gain(p, np.zeros((2, 1)))  # L = 0 leaves the double integrator's modes at 1
+    with pytest.raises(ShapeError, match=r"xhat0: expected shape \(2,\)"):
+        simulate(p, t, ref, np.zeros(2), estimator=est, xhat0=np.zeros(3))
