@@ -1,23 +1,664 @@
-"""Built-in model variants (placeholder: the full catalogue is being written)."""
+"""The built-in catalogue of model variants (issue 4, "Model variants").
+
+Every factory below is registered with :func:`lqt_verify.variants.register` and returns a frozen
+:class:`~lqt_verify.variants.Variant`. Continuous-time models are built from their physics or from
+the cited source and discretized by zero-order hold with
+:meth:`TrackingProblem.from_continuous <lqt_verify.problem.TrackingProblem.from_continuous>`
+(:func:`scipy.signal.cont2discrete`); no exponential is written by hand.
+
+=================================  =====  ========================================================
+name                               case   why it is in the catalogue
+=================================  =====  ========================================================
+``quadrotor``                      square the paper's example (Section VI), stand-in model
+``quadrotor-kalman``               square the same with a steady-state Kalman filter and noise
+``quadruple-tank``                 square textbook MIMO plant (Johansson 2000, P−)
+``quadruple-tank-overactuated``    under  r = 1 < m = 2 (pseudo-inverse case of (14))
+``quadruple-tank-nmp``             square non-minimum-phase (Johansson 2000, P+)
+``cartpole``                       square open-loop unstable (cart-pole upright)
+``cartpole-underactuated``         over   r = 2 > m = 1: tracking impossible, error (23)
+``double-integrator``              square position tracking
+``dc-motor``                       square DC motor speed (CTMS tutorials)
+``washout-zero-at-1``              square invariant zero at z = 1: F = 0, (14) unsolvable
+``washout-mimo``                   square 2×2, DC gain of rank 1: rank F = 1 < 2
+``darex-11``                       under  DAREX example (scipy's darex #11), 9 states
+``darex-12``                       square DAREX (scipy's darex #12), ‖A‖ = 1e6
+``darex-13``                       under  DAREX (scipy's darex #13), Q = R = 1e6·I
+=================================  =====  ========================================================
+
+Case names follow :attr:`TrackingProblem.case`: ``"over"`` means r > m (more tracked outputs than
+inputs, the paper's *under-actuated* case 2 of (14)), ``"under"`` means r < m (over-actuated).
+
+A small public helper, :func:`invariant_zeros`, computes the finite invariant zeros of a square
+(A, B, C) from the Rosenbrock pencil; the catalogue uses it to document the NMP and washout zeros.
+"""
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
+import numpy as np
+import scipy.linalg as sla
+
+from . import tolerances as tol
+from .design import solve_dare, state_feedback_gain
+from .errors import ShapeError
+from .estimation import estimator_from_poles, kalman_estimator
 from .problem import TrackingProblem
-from .references import constant, ramp, step
+from .references import constant, ramp, ramp_then_hold, sinusoid, step
 from .variants import Variant, register
 
+__all__ = ["invariant_zeros", "settling_horizon", "quadrotor_continuous"]
 
+
+# ============================================================================ helpers
+def invariant_zeros(A, B, C) -> np.ndarray:
+    """Finite invariant zeros of a square system (A, B, C) (p = m), no feedthrough.
+
+    They are the finite generalized eigenvalues z of the Rosenbrock pencil
+
+    .. math::
+
+        \\begin{bmatrix} A & B \\\\ C & 0 \\end{bmatrix} - z
+        \\begin{bmatrix} I & 0 \\\\ 0 & 0 \\end{bmatrix},
+
+    computed with :func:`scipy.linalg.eig` (QZ). An invariant zero at z = 1 is exactly the
+    condition under which F of (14) is rank deficient.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+    C : (m, n) array_like
+
+    Returns
+    -------
+    ndarray of complex
+        The finite zeros (infinite generalized eigenvalues are dropped).
+
+    Raises
+    ------
+    ShapeError
+        The system is not square (C must have as many rows as B has columns).
+    """
+    A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C))
+    n, m = B.shape
+    if A.shape != (n, n) or C.shape != (m, n):
+        raise ShapeError(f"invariant_zeros: expected A (n, n), B (n, m), C (m, n) with n = {n}, m = {m}; "
+                         f"found A {A.shape}, B {B.shape}, C {C.shape}")
+    M = np.block([[A, B], [C, np.zeros((m, m))]])
+    N = sla.block_diag(np.eye(n), np.zeros((m, m)))
+    alpha, beta = sla.eig(M, N, right=False, homogeneous_eigvals=True)
+    finite = np.abs(beta) > tol.RANK_RTOL * np.abs(alpha)
+    return alpha[finite] / beta[finite]
+
+
+def settling_horizon(problem: TrackingProblem, *, decades: float = 40.0, floor: int = 50, cap: int = 2000) -> int:
+    """Number of steps K with :math:`\\rho(A - B K_x)^K \\approx e^{-\\text{decades}}`.
+
+    :math:`K = \\lceil \\text{decades} / (-\\ln\\rho) \\rceil`, clipped to ``[floor, cap]``. ``decades``
+    is a natural-log count: 40 gives :math:`e^{-40} \\approx 4\\cdot10^{-18}`, i.e. a transient
+    settled far below 1e-12 even with a moderate non-normal amplification. Uses the certified DARE
+    solution (:func:`~lqt_verify.design.solve_dare`), so it works also for the degenerate variants
+    on which :func:`~lqt_verify.design.design` raises.
+    """
+    P = solve_dare(problem.A, problem.B, problem.Q, problem.R)
+    Kx = state_feedback_gain(problem.A, problem.B, problem.R, P)
+    rho = float(np.max(np.abs(np.linalg.eigvals(problem.A - problem.B @ Kx))))
+    if rho <= math.exp(-decades / floor):
+        return floor
+    return int(min(cap, max(floor, math.ceil(decades / -math.log(rho)))))
+
+
+def _refs(K: int, dt: float, *, amplitude, slope, period: float, hold: float, start: float = 0.0) -> dict:
+    """The standard reference set: step, ramp, ramp_then_hold, sinusoid (K + 1 rows)."""
+    amplitude = np.atleast_1d(np.asarray(amplitude, dtype=float))
+    slope = np.atleast_1d(np.asarray(slope, dtype=float))
+    r = amplitude.size
+    return {
+        "step": step(K + 1, amplitude, r=r, start=start, dt=dt),
+        "ramp": ramp(K + 1, slope, r=r, dt=dt),
+        "ramp_then_hold": ramp_then_hold(K + 1, slope, r=r, hold=hold, dt=dt),
+        "sinusoid": sinusoid(K + 1, amplitude, r=r, period=period, dt=dt),
+        "constant": constant(K + 1, amplitude, r=r),
+    }
+
+
+def _freeze(d: dict) -> dict:
+    for a in d.values():
+        a.setflags(write=False)
+    return d
+
+
+# ============================================================================ quadrotor
+_LUUKKONEN = ("T. Luukkonen, \"Modelling and control of quadcopter\", Independent research project in applied "
+              "mathematics, Aalto University, Espoo, 2011 (parameters m, l, Ixx, Iyy, Izz, drag)")
+_QUAD_STATES = ("Z", "u", "v", "w", "P", "Q", "R", "phi", "theta", "psi")
+_QUAD_INPUTS = ("d_pitch", "d_roll", "d_yaw", "d_thrust")
+_QUAD_OUTPUTS = ("u", "v", "Z", "psi")
+_QUAD_MEAS = ("f_x", "f_y", "f_z", "h", "P", "Q", "R", "psi")
+_QUAD_DT = 0.05
+_QUAD_K = 400  # 20 s, the length of the paper's run (Figs. 1–2)
+
+
+def quadrotor_continuous() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous hover linearization ``(A, B, Cr, C)`` of the quadrotor stand-in (NED, body axes).
+
+    State order of the paper, x = [Z, u, v, w, P, Q, R, φ, θ, ψ]; inputs [δpitch, δroll, δyaw, δT]
+    (torques in N·m, thrust deviation in N); tracked outputs [u, v, Z, ψ]; measured outputs
+    [f_x, f_y, f_z, h, P, Q, R, ψ] (accelerometer specific force, thrust-compensated f_z,
+    altitude h = −Z, gyros, heading). Parameters of Luukkonen (2011).
+    """
+    m, Ixx, Iyy, Izz = 0.468, 4.856e-3, 4.856e-3, 8.801e-3
+    Ax = Ay = Az = 0.25
+    g = 9.81
+    iZ, iu, iv, iw, iP, iQ, iR, iph, ith, ips = range(10)
+    A = np.zeros((10, 10))
+    B = np.zeros((10, 4))
+    A[iZ, iw] = 1.0                                  # Ż = w (NED, at hover)
+    A[iu, ith], A[iu, iu] = -g, -Ax / m              # u̇ = −gθ − (Ax/m)u
+    A[iv, iph], A[iv, iv] = g, -Ay / m               # v̇ = gφ − (Ay/m)v
+    A[iw, iw] = -Az / m                              # ẇ = −(Az/m)w − δT/m
+    A[iph, iP] = A[ith, iQ] = A[ips, iR] = 1.0       # φ̇ = P, θ̇ = Q, ψ̇ = R
+    B[iQ, 0] = 1.0 / Iyy                             # Q̇ = δpitch/Iyy
+    B[iP, 1] = 1.0 / Ixx                             # Ṗ = δroll/Ixx
+    B[iR, 2] = 1.0 / Izz                             # Ṙ = δyaw/Izz
+    B[iw, 3] = -1.0 / m                              # thrust up = −z in NED
+    Cr = np.zeros((4, 10))
+    Cr[0, iu] = Cr[1, iv] = Cr[2, iZ] = Cr[3, ips] = 1.0
+    C = np.zeros((8, 10))
+    C[0, iu] = -Ax / m                               # f_x = u̇ + gθ = −(Ax/m)u
+    C[1, iv] = -Ay / m                               # f_y = v̇ − gφ = −(Ay/m)v
+    C[2, iw] = -Az / m                               # f_z + δT/m = −(Az/m)w (thrust-compensated)
+    C[3, iZ] = -1.0                                  # h = −Z
+    C[4, iP] = C[5, iQ] = C[6, iR] = C[7, ips] = 1.0
+    return A, B, Cr, C
+
+
+def _quadrotor_problem(name: str) -> TrackingProblem:
+    A, B, Cr, C = quadrotor_continuous()
+    return TrackingProblem.from_continuous(
+        A, B, Cr, C=C, dt=_QUAD_DT,
+        Q1=[0, 0, 0, 1, 820, 820, 50, 135, 135, 0], Q2=[1000, 100, 100, 10000], R=1e-6 * np.ones(4),
+        name=name, state_labels=_QUAD_STATES, input_labels=_QUAD_INPUTS, output_labels=_QUAD_OUTPUTS,
+        description="quadrotor hover linearization (stand-in for the paper's ref. [14]), ZOH T = 0.05 s",
+        source=_LUUKKONEN)
+
+
+def _quadrotor_refs(K: int) -> dict:
+    dt = _QUAD_DT
+    refs = _refs(K, dt, amplitude=[0.5, 0.0, -1.0, 0.2], slope=[0.1, 0.0, -0.2, 0.05], period=10.0, hold=5.0)
+    # paper-like run (our reconstruction of Figs. 1-2): u ramps to 0.5 m/s over 0-5 s then holds,
+    # v ≡ 0 (inferred from Table I), Z climbs at 0.2 m/s (NED: dZ/dt = -0.2), psi ramps at 0.05 rad/s
+    paper = np.hstack([
+        ramp_then_hold(K + 1, 0.1, hold=5.0, dt=dt),
+        constant(K + 1, 0.0),
+        ramp(K + 1, -0.2, dt=dt),
+        ramp(K + 1, 0.05, dt=dt),
+    ])
+    refs["paper"] = paper
+    return refs
+
+
+_QUAD_NOTES_COMMON = (
+    "Stand-in for the paper's model: the matrices of its ref. [14] are not public. Hover linearization "
+    "in the paper's state order x = [Z, u, v, w, P, Q, R, phi, theta, psi], inputs [d_pitch, d_roll, "
+    "d_yaw, d_thrust] as pitch/roll/yaw torques (N m) and thrust deviation (N). Convention NED, body "
+    "axes, small angles: Zdot = w, udot = -g theta - (Ax/m) u, vdot = g phi - (Ay/m) v, wdot = -(Az/m) w "
+    "- dT/m, Pdot = d_roll/Ixx, Qdot = d_pitch/Iyy, Rdot = d_yaw/Izz, phidot = P, thetadot = Q, psidot = R. "
+    "Luukkonen's parameters m = 0.468 kg, Ixx = Iyy = 4.856e-3, Izz = 8.801e-3 kg m^2, drag Ax = Ay = Az "
+    "= 0.25 kg/s, g = 9.81 m/s^2; l = 0.225 m is not needed because the inputs are torques (the rotor "
+    "mixing is left out). The drag is isotropic, so writing it in body axes is exact. ZOH at T = 0.05 s "
+    "(the paper's sample time). Weights exactly the paper's: Q1 = diag(0,0,0,1,820,820,50,135,135,0), "
+    "Q2 = diag(1000,100,100,10000), R = 1e-6 I. Tracked outputs (u, v, Z, psi). "
+    "references['paper'] is our reconstruction of the paper's run (the paper gives no numbers): u ramps "
+    "0 -> 0.5 m/s over 0-5 s then holds, v = 0, Z ramps at -0.2 m/s (climb in NED), psi ramps at 0.05 "
+    "rad/s, over 20 s (K = 400 steps). v_ref = 0 identically is INFERRED from Table I: the roll command "
+    "and the v error are at round-off (3e-16, 1.12e-14), which for this decoupled hover model is only "
+    "possible when the v reference is zero. Horizon K = 400 (20 s): rho(A - B Kx)^400 is about 2e-12. "
+    "Measured outputs C (8 x 10) as in the paper: accelerations taken as accelerometer specific force "
+    "f = body acceleration - gravity in body axes, linearized f_x = -(Ax/m) u, f_y = -(Ay/m) v, and a "
+    "thrust-compensated z accelerometer f_z + dT/m = -(Az/m) w (the thrust term is a known input and is "
+    "subtracted); altitude h = -Z; gyros P, Q, R; heading psi. With kinematic derivatives (udot, vdot) "
+    "instead of specific force the model would not be observable. (C, A) is observable: the "
+    "observability matrix of the discrete (C, A) has rank 10 and the PBH test finds no unobservable "
+    "mode (tests/test_catalogue.py computes both).")
+
+
+@register("quadrotor")
+def quadrotor() -> Variant:
+    """The paper's example (Section VI), stand-in model; estimator (24) by pole placement."""
+    p = _quadrotor_problem("quadrotor")
+    K = _QUAD_K
+    poles = np.linspace(0.5, 0.6, p.n)
+    est = estimator_from_poles(p, poles)
+    return Variant(
+        name="quadrotor",
+        description=("Quadrotor at hover, paper's Section VI example: STAND-IN built from Luukkonen's parameters "
+                     "(the paper's matrices are not public); paper's weights, tracks u, v, Z, psi."),
+        source=_LUUKKONEN + "; weights, sample time, states/inputs/outputs of Bauer, Kulcsár, Bokor, Section VI",
+        problem=p, x0=np.zeros(p.n), r_const=np.array([0.5, 0.0, -1.0, 0.2]), horizon=K,
+        references=_freeze(_quadrotor_refs(K)), estimator=est,
+        tags=("square", "paper", "estimator"),
+        notes=_QUAD_NOTES_COMMON + " Estimator (24): deterministic, gain placed so that (I - L_o C) A has "
+              "the real eigenvalues linspace(0.5, 0.6, 10); no noise (W = V = None).")
+
+
+@register("quadrotor-kalman")
+def quadrotor_kalman() -> Variant:
+    """The quadrotor stand-in with a steady-state Kalman filter and sensor/process noise."""
+    p = _quadrotor_problem("quadrotor-kalman")
+    K = _QUAD_K
+    # measurement noise standard deviations: accelerometers 0.05 m/s^2, altimeter 0.02 m,
+    # gyros 0.01 rad/s, heading 0.01 rad
+    sd_v = np.array([0.05, 0.05, 0.05, 0.02, 0.01, 0.01, 0.01, 0.01])
+    # process noise per 0.05 s step: velocities u, v, w and rates P, Q, R get random increments of
+    # std 1e-3 (m/s resp. rad/s, i.e. unmodelled forces ~0.02 m/s^2 and torques ~0.1 mN m);
+    # positions/angles 1e-5 (m resp. rad), a small floor
+    sd_w = np.array([1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-5, 1e-5, 1e-5])
+    est = kalman_estimator(p, np.diag(sd_w ** 2), np.diag(sd_v ** 2))
+    return Variant(
+        name="quadrotor-kalman",
+        description="The quadrotor stand-in with a steady-state Kalman filter (24) and seeded sensor/process noise.",
+        source=_LUUKKONEN + "; Bauer, Kulcsár, Bokor, Section VI (estimator: Theorem 3)",
+        problem=p, x0=np.zeros(p.n), r_const=np.array([0.5, 0.0, -1.0, 0.2]), horizon=K,
+        references=_freeze(_quadrotor_refs(K)), estimator=est,
+        tags=("square", "paper", "estimator", "stochastic"),
+        notes=_QUAD_NOTES_COMMON + " Estimator: steady-state Kalman filter (measurement-update form) for "
+              "V = diag(sd_v^2), sd_v = (0.05, 0.05, 0.05 m/s^2 accelerometers; 0.02 m altimeter; 0.01, 0.01, "
+              "0.01 rad/s gyros; 0.01 rad heading), and W = diag(sd_w^2), sd_w = 1e-3 per step on u, v, w "
+              "(m/s) and P, Q, R (rad/s) - unmodelled forces ~0.02 m/s^2 and torques ~0.1 mN m - and 1e-5 "
+              "on Z and the angles. The same W, V drive the seeded noise of simulate().")
+
+
+# ============================================================================ quadruple tank
+_JOHANSSON = ("K. H. Johansson, \"The quadruple-tank process: a multivariable laboratory process with an "
+              "adjustable zero\", IEEE Trans. Control Systems Technology 8(3):456-465, 2000")
+_TANK_STATES = ("h1", "h2", "h3", "h4")
+_TANK_INPUTS = ("v1", "v2")
+_TANK_DT = 5.0
+_TANK_AREA = (28.0, 32.0, 28.0, 32.0)  # A1..A4 in cm^2
+_TANK_KC = 0.50  # V/cm
+
+
+def _tank_continuous(T, k, gamma) -> tuple[np.ndarray, np.ndarray]:
+    """Johansson's linearized model (his eq. for dx/dt), deviations from the operating point."""
+    A1, A2, A3, A4 = _TANK_AREA
+    T1, T2, T3, T4 = T
+    k1, k2 = k
+    g1, g2 = gamma
+    A = np.array([[-1 / T1, 0, A3 / (A1 * T3), 0],
+                  [0, -1 / T2, 0, A4 / (A2 * T4)],
+                  [0, 0, -1 / T3, 0],
+                  [0, 0, 0, -1 / T4]])
+    B = np.array([[g1 * k1 / A1, 0],
+                  [0, g2 * k2 / A2],
+                  [0, (1 - g2) * k2 / A3],
+                  [(1 - g1) * k1 / A4, 0]])
+    return A, B
+
+
+_P_MINUS = dict(T=(62.0, 90.0, 23.0, 30.0), k=(3.33, 3.35), gamma=(0.70, 0.60))
+_P_PLUS = dict(T=(63.0, 91.0, 39.0, 56.0), k=(3.14, 3.29), gamma=(0.43, 0.34))
+_TANK_VERIFY = (
+    "Parameters of Johansson's Table I/II: A1 = A3 = 28 cm^2, A2 = A4 = 32 cm^2, kc = 0.50 V/cm; "
+    "P-: gamma = (0.70, 0.60), k = (3.33, 3.35) cm^3/(V s), T = (62, 90, 23, 30) s; P+: gamma = (0.43, "
+    "0.34), k = (3.14, 3.29), T = (63, 91, 39, 56) s. Cross-checked against several independent public "
+    "re-implementations of the paper (the time constants there computed as Ti = (Ai/ai) sqrt(2 hi0/g) "
+    "with a1 = a3 = 0.071, a2 = a4 = 0.057 cm^2 and the operating levels, agreeing with the rounded "
+    "values); the original paper itself was not consulted. One public code base lists gamma1/gamma2 "
+    "swapped (0.60/0.70); we use 0.70/0.60 as most sources do. States are level deviations (cm), "
+    "inputs pump-voltage deviations (V). ")
+
+
+def _tank_problem(name, op, *, Cr, Q1, Q2, R, description) -> TrackingProblem:
+    A, B = _tank_continuous(**op)
+    C = _TANK_KC * np.eye(4)[:2]  # Johansson's measured outputs y = kc (h1, h2) in V
+    return TrackingProblem.from_continuous(
+        A, B, Cr, C=C, dt=_TANK_DT, Q1=Q1, Q2=Q2, R=R, name=name, description=description,
+        source=_JOHANSSON, state_labels=_TANK_STATES, input_labels=_TANK_INPUTS,
+        output_labels=tuple(_TANK_STATES[int(np.argmax(row))] for row in np.atleast_2d(Cr)))
+
+
+@register("quadruple-tank")
+def quadruple_tank() -> Variant:
+    """Johansson's quadruple tank at the minimum-phase point P−, both lower levels tracked (r = m = 2)."""
+    p = _tank_problem("quadruple-tank", _P_MINUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1],
+                      description="quadruple-tank process, minimum-phase P-, ZOH 5 s")
+    K = settling_horizon(p)
+    est = estimator_from_poles(p, np.array([0.5, 0.55, 0.6, 0.65]))
+    return Variant(
+        name="quadruple-tank",
+        description="Quadruple-tank process (Johansson 2000), minimum-phase point P-, tracks levels h1, h2 (r = m = 2).",
+        source=_JOHANSSON + ", operating point P-",
+        problem=p, x0=np.array([0.5, -0.5, 0.2, -0.2]), r_const=np.array([2.0, 1.0]), horizon=K,
+        references=_freeze(_refs(K, _TANK_DT, amplitude=[2.0, 1.0], slope=[0.01, 0.005], period=600.0,
+                                 hold=300.0, start=50.0)),
+        estimator=est, tags=("square", "textbook", "estimator"),
+        notes=_TANK_VERIFY + "ZOH at T = 5 s (time constants 23-90 s). Tracked: h1, h2 (cm). Measured C = kc "
+              "(h1, h2) (V), (C, A) observable (h3 drains into h1, h4 into h2). Weights Q1 = diag(0,0,1,1) "
+              "(upper tanks), Q2 = 10 I, R = I. Estimator (24) placed at (0.5, 0.55, 0.6, 0.65). Horizon from "
+              "rho(A - B Kx) by settling_horizon().")
+
+
+@register("quadruple-tank-overactuated")
+def quadruple_tank_overactuated() -> Variant:
+    """Quadruple tank P−, only h1 tracked with both pumps: r = 1 < m = 2 (pinv case of (14))."""
+    p = _tank_problem("quadruple-tank-overactuated", _P_MINUS, Cr=np.eye(4)[:1], Q1=[0, 1, 1, 1], Q2=[10],
+                      R=[1, 1], description="quadruple-tank P-, level 1 tracked with both pumps (r < m)")
+    K = settling_horizon(p)
+    return Variant(
+        name="quadruple-tank-overactuated",
+        description="Quadruple-tank P-, only level h1 tracked with both pumps: over-actuated, r = 1 < m = 2.",
+        source=_JOHANSSON + ", operating point P-",
+        problem=p, x0=np.array([0.5, -0.5, 0.2, -0.2]), r_const=np.array([2.0]), horizon=K,
+        references=_freeze(_refs(K, _TANK_DT, amplitude=[2.0], slope=[0.01], period=600.0, hold=300.0,
+                                 start=50.0)),
+        tags=("under", "textbook", "overactuated"),
+        notes=_TANK_VERIFY + "Only h1 is tracked (r = 1) with two pumps (m = 2): case 3 of (14), "
+              "M = pinv(F). Q1 = diag(0, 1, 1, 1) weights h2..h4 (C-bar projects off h1), Q2 = 10, R = I.")
+
+
+@register("quadruple-tank-nmp")
+def quadruple_tank_nmp() -> Variant:
+    """Johansson's quadruple tank at the non-minimum-phase point P+ (γ1 + γ2 < 1)."""
+    p = _tank_problem("quadruple-tank-nmp", _P_PLUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1],
+                      description="quadruple-tank process, non-minimum-phase P+, ZOH 5 s")
+    K = settling_horizon(p)
+    z = invariant_zeros(p.A, p.B, p.Cr)
+    zc = invariant_zeros(*_tank_continuous(**_P_PLUS), np.eye(4)[:2])
+    outside = sorted(float(abs(zz)) for zz in z if abs(zz) > 1)
+    return Variant(
+        name="quadruple-tank-nmp",
+        description="Quadruple-tank (Johansson 2000) at the non-minimum-phase point P+: a transmission zero outside the unit circle.",
+        source=_JOHANSSON + ", operating point P+",
+        problem=p, x0=np.array([0.5, -0.5, 0.2, -0.2]), r_const=np.array([2.0, 1.0]), horizon=K,
+        references=_freeze(_refs(K, _TANK_DT, amplitude=[2.0, 1.0], slope=[0.01, 0.005], period=600.0,
+                                 hold=300.0, start=50.0)),
+        tags=("square", "textbook", "nmp"),
+        notes=_TANK_VERIFY + "P+: gamma1 + gamma2 = 0.77 < 1, so the continuous model has a right-half-plane "
+              f"zero (computed: continuous zeros {np.array2string(np.real_if_close(zc), precision=5)}); after "
+              f"ZOH at 5 s the discrete invariant zeros of (A, B, Cr) are "
+              f"{np.array2string(np.real_if_close(z), precision=5)}, |z| = {outside} outside the unit circle "
+              "(computed at build time by invariant_zeros()). Weights as quadruple-tank.")
+
+
+# ============================================================================ cart-pole
+_BARTO = ("A. G. Barto, R. S. Sutton, C. W. Anderson, \"Neuronlike adaptive elements that can solve difficult "
+          "learning control problems\", IEEE Trans. Systems, Man, and Cybernetics 13(5):834-846, 1983 "
+          "(parameters); equations as in R. V. Florian, \"Correct equations for the dynamics of the cart-pole "
+          "system\", Center for Cognitive and Neural Studies (Coneural), Romania, 2007 (frictionless case)")
+_CART_DT = 0.02
+_CART_STATES = ("x", "x_dot", "theta", "theta_dot")
+
+
+def _cartpole_continuous() -> tuple[np.ndarray, np.ndarray]:
+    """Upright linearization of the frictionless cart-pole of Barto et al. / Florian.
+
+    θ̈ = (g sinθ + cosθ (−F − m_p l θ̇² sinθ)/M) / (l (4/3 − m_p cos²θ / M)),
+    ẍ = (F + m_p l (θ̇² sinθ − θ̈ cosθ)) / M, M = m_c + m_p; at θ = 0 (θ positive clockwise as in
+    Barto et al., so a positive force decreases θ̈).
+    """
+    mc, mp, l, g = 1.0, 0.1, 0.5, 9.8
+    M = mc + mp
+    den = l * (4.0 / 3.0 - mp / M)
+    a_th_th = g / den            # ∂θ̈/∂θ
+    b_th = -1.0 / (M * den)      # ∂θ̈/∂F
+    a_x_th = -mp * l * a_th_th / M
+    b_x = (1.0 - mp * l * b_th) / M
+    A = np.array([[0, 1, 0, 0], [0, 0, a_x_th, 0], [0, 0, 0, 1], [0, 0, a_th_th, 0]], dtype=float)
+    B = np.array([[0], [b_x], [0], [b_th]], dtype=float)
+    return A, B
+
+
+_CART_NOTES = ("Cart 1.0 kg, pole 0.1 kg, pole half-length 0.5 m, g = 9.8 m/s^2 (Barto et al. 1983), "
+               "friction neglected, linearized about the upright equilibrium with Florian's (2007) "
+               "equations; state [x (m), x_dot, theta (rad, from upright), theta_dot], input force F (N); "
+               "ZOH at 0.02 s (Barto's Euler step). Open loop unstable: continuous eigenvalues 0, 0, "
+               "+-sqrt(g/(l (4/3 - m_p/M))) ~ +-3.95 1/s; after ZOH one eigenvalue exp(3.95 * 0.02) > 1. ")
+
+
+@register("cartpole")
+def cartpole() -> Variant:
+    """Cart-pole upright, cart position tracked (r = m = 1): open-loop unstable plant."""
+    A, B = _cartpole_continuous()
+    C = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
+    p = TrackingProblem.from_continuous(A, B, [[1.0, 0, 0, 0]], C=C, dt=_CART_DT, Q1=[0, 1, 10, 1], Q2=[10],
+                                        R=[0.1], name="cartpole", description="cart-pole upright, cart position",
+                                        source=_BARTO, state_labels=_CART_STATES, input_labels=("F",),
+                                        output_labels=("x",))
+    K = settling_horizon(p)
+    est = estimator_from_poles(p, np.array([0.6, 0.65, 0.7, 0.75]))
+    return Variant(
+        name="cartpole",
+        description="Cart-pole linearized upright (Barto et al. 1983), cart position tracked with the force: open-loop unstable.",
+        source=_BARTO, problem=p, x0=np.array([0.0, 0.0, 0.05, 0.0]), r_const=np.array([1.0]), horizon=K,
+        references=_freeze(_refs(K, _CART_DT, amplitude=[1.0], slope=[0.2], period=4.0, hold=2.0, start=0.2)),
+        estimator=est, tags=("square", "unstable", "estimator"),
+        notes=_CART_NOTES + "Tracked output x. Q1 = diag(0, 1, 10, 1) (C-bar removes x), Q2 = 10, R = 0.1. "
+              "Measured C = (x, theta) (encoder on cart and pole); (C, A) observable. Estimator (24) placed "
+              "at (0.6, 0.65, 0.7, 0.75). x0 tilts the pole by 0.05 rad.")
+
+
+@register("cartpole-underactuated")
+def cartpole_underactuated() -> Variant:
+    """Cart-pole: cart position AND pole angle tracked with one force (r = 2 > m = 1): (23) applies."""
+    A, B = _cartpole_continuous()
+    p = TrackingProblem.from_continuous(A, B, [[1.0, 0, 0, 0], [0, 0, 1.0, 0]], dt=_CART_DT, Q1=[0, 1, 0, 1],
+                                        Q2=[10, 10], R=[0.1], name="cartpole-underactuated",
+                                        description="cart-pole upright, position and angle tracked (r > m)",
+                                        source=_BARTO, state_labels=_CART_STATES, input_labels=("F",),
+                                        output_labels=("x", "theta"))
+    K = settling_horizon(p)
+    return Variant(
+        name="cartpole-underactuated",
+        description="Cart-pole, cart position and pole angle tracked with one force: r = 2 > m = 1, tracking impossible, error (23).",
+        source=_BARTO, problem=p, x0=np.zeros(4), r_const=np.array([1.0, 0.1]), horizon=K,
+        references=_freeze(_refs(K, _CART_DT, amplitude=[1.0, 0.1], slope=[0.2, 0.02], period=4.0, hold=2.0,
+                                 start=0.2)),
+        tags=("over", "unstable", "underactuated"),
+        notes=_CART_NOTES + "Tracked (x, theta) with one input: case 2 of (14), M = (F^T F)^-1 F^T, so "
+              "F M is a rank-1 projector and the steady-state error is (23), nonzero for a reference not "
+              "in range(F) such as r = (1.0 m, 0.1 rad) (a constant nonzero angle cannot be held at rest). "
+              "Q1 = diag(0, 1, 0, 1), Q2 = 10 I, R = 0.1.")
+
+
+# ============================================================================ double integrator
 @register("double-integrator")
 def double_integrator() -> Variant:
+    """Double integrator, position tracking (r = m = 1)."""
     dt = 0.1
-    p = TrackingProblem(A=[[1, dt], [0, 1]], B=[[dt * dt / 2], [dt]], Cr=[[1, 0]], Q1=[0, 1], Q2=[10], R=[0.1],
-                        dt=dt, name="double-integrator", state_labels=("position", "velocity"),
-                        input_labels=("force",), output_labels=("position",))
-    K = 300
-    return Variant(name="double-integrator", description="Double integrator, position tracking (r = m = 1).",
-                   source="textbook double integrator, ZOH at T = 0.1 s", problem=p, x0=np.array([0.5, 0.0]),
-                   r_const=np.array([1.0]), horizon=K,
-                   references={"step": step(K + 1, [1.0], start=10), "ramp": ramp(K + 1, [0.01])},
-                   tags=("square",))
+    Ac = np.array([[0.0, 1.0], [0.0, 0.0]])
+    Bc = np.array([[0.0], [1.0]])
+    p = TrackingProblem.from_continuous(Ac, Bc, [[1.0, 0.0]], dt=dt, Q1=[0, 1], Q2=[10], R=[0.1],
+                                        name="double-integrator", description="double integrator, ZOH 0.1 s",
+                                        source="textbook double integrator (unit mass, force input)",
+                                        state_labels=("position", "velocity"), input_labels=("force",),
+                                        output_labels=("position",))
+    K = settling_horizon(p)
+    return Variant(
+        name="double-integrator", description="Double integrator (unit mass), position tracking (r = m = 1).",
+        source="textbook double integrator: unit mass pushed by a force, p'' = F; ZOH at T = 0.1 s",
+        problem=p, x0=np.array([0.5, 0.0]), r_const=np.array([1.0]), horizon=K,
+        references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.1], period=10.0, hold=5.0, start=1.0)),
+        tags=("square", "textbook"),
+        notes="Both open-loop eigenvalues at z = 1 (a Jordan block). Q1 = diag(0, 1) weights the velocity "
+              "(C-bar removes the position), Q2 = 10, R = 0.1. ZOH gives A = [[1, T], [0, 1]], "
+              "B = [T^2/2, T].")
+
+
+# ============================================================================ DC motor
+_CTMS = ("W. Messner, D. Tilbury et al., Control Tutorials for MATLAB and Simulink (University of Michigan), "
+         "\"DC Motor Speed: System Modeling\" (J = 0.01 kg m^2, b = 0.1 N m s, K = 0.01, R = 1 ohm, L = 0.5 H)")
+
+
+@register("dc-motor")
+def dc_motor() -> Variant:
+    """DC motor speed (CTMS tutorial): states [speed, current], input voltage, tracked speed."""
+    J, b, Km, Ra, La = 0.01, 0.1, 0.01, 1.0, 0.5
+    Ac = np.array([[-b / J, Km / J], [-Km / La, -Ra / La]])
+    Bc = np.array([[0.0], [1.0 / La]])
+    dt = 0.05
+    p = TrackingProblem.from_continuous(Ac, Bc, [[1.0, 0.0]], C=[[1.0, 0.0]], dt=dt, Q1=[0, 0.1], Q2=[100],
+                                        R=[0.01], name="dc-motor", description="DC motor speed, ZOH 0.05 s",
+                                        source=_CTMS, state_labels=("omega", "i"), input_labels=("V",),
+                                        output_labels=("omega",))
+    K = settling_horizon(p)
+    est = estimator_from_poles(p, np.array([0.5, 0.6]))
+    return Variant(
+        name="dc-motor", description="DC motor speed control (CTMS tutorial model), tracks the shaft speed (r = m = 1).",
+        source=_CTMS, problem=p, x0=np.zeros(2), r_const=np.array([1.0]), horizon=K,
+        references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.5], period=2.0, hold=2.0, start=0.1)),
+        estimator=est, tags=("square", "textbook", "estimator"),
+        notes="J w' = K i - b w, L i' = -R i - K w + V; state [w (rad/s), i (A)], input V (V); DC gain "
+              "K/(bR + K^2) ~ 0.1 rad/s per V, so 1 rad/s needs about 10 V. Q1 = diag(0, 0.1) (current), "
+              "Q2 = 100, R = 0.01. Measured C = speed (tachometer); estimator (24) placed at (0.5, 0.6).")
+
+
+# ============================================================================ zero at z = 1
+_WASHOUT_NOTES = ("The ZOH keeps the DC gain, G_d(1) = G(0), so a DC gain of rank < m is an invariant zero at "
+                  "z = 1 of the discrete (A, B, Cr) in exact arithmetic. Then F = Cr (I - A + B Kx)^-1 B of "
+                  "(14) is rank deficient for every Kx (F M = I has no solution): the paper's claim "
+                  "rank(F) = min(r, m) fails and design() raises RankDeficientFError. That is intended: the "
+                  "TrackingProblem is valid, the checks report the failure. ")
+
+
+@register("washout-zero-at-1")
+def washout_zero_at_1() -> Variant:
+    """ZOH of G(s) = s/((s+1)(s+2)): invariant zero at z = 1, F = 0 (degenerate case of (14))."""
+    dt = 0.1
+    Ac = np.array([[0.0, 1.0], [-2.0, -3.0]])
+    Bc = np.array([[0.0], [1.0]])
+    p = TrackingProblem.from_continuous(Ac, Bc, [[0.0, 1.0]], dt=dt, Q1=[1, 0], Q2=[10], R=[1],
+                                        name="washout-zero-at-1", description="washout s/((s+1)(s+2)), ZOH 0.1 s",
+                                        source="constructed for this suite: washout (high-pass) filter",
+                                        state_labels=("x1", "x1_dot"), input_labels=("u",), output_labels=("y",))
+    K = settling_horizon(p)
+    return Variant(
+        name="washout-zero-at-1",
+        description="Washout G(s) = s/((s+1)(s+2)) after ZOH: invariant zero at z = 1, F = 0, (14) unsolvable.",
+        source="constructed for this suite: washout (high-pass) G(s) = s/((s+1)(s+2)), controllable canonical "
+               "form, ZOH at 0.1 s",
+        problem=p, x0=np.zeros(2), r_const=np.array([1.0]), horizon=K,
+        references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.1], period=5.0, hold=3.0, start=0.5)),
+        tags=("square", "degenerate", "zero-at-1"),
+        notes=_WASHOUT_NOTES + "x1' = x2, x2' = -2 x1 - 3 x2 + u, y = x2 = s x1. Q1 = diag(1, 0) (C-bar keeps "
+              "x1), Q2 = 10, R = 1. A constant nonzero output is impossible (zero DC gain).")
+
+
+@register("washout-mimo")
+def washout_mimo() -> Variant:
+    """2×2 plant whose DC gain has rank 1: one invariant zero at z = 1, rank F = 1 < 2."""
+    dt = 0.1
+    # input 1 -> washout s/((s+1)(s+2)) into y1; input 2 -> 1/(s+3) into y1 and 1/(s+4) into y2
+    Ac = np.array([[0.0, 1.0, 0.0, 0.0],
+                   [-2.0, -3.0, 0.0, 0.0],
+                   [0.0, 0.0, -3.0, 0.0],
+                   [0.0, 0.0, 0.0, -4.0]])
+    Bc = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    Cr = np.array([[0.0, 1.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    p = TrackingProblem.from_continuous(Ac, Bc, Cr, dt=dt, Q1=[1, 0, 0, 0], Q2=[10, 10], R=[1, 1],
+                                        name="washout-mimo", description="2x2 plant with rank-1 DC gain, ZOH 0.1 s",
+                                        source="constructed for this suite", state_labels=("x1", "x1_dot", "x3", "x4"),
+                                        input_labels=("u1", "u2"), output_labels=("y1", "y2"))
+    K = settling_horizon(p)
+    return Variant(
+        name="washout-mimo",
+        description="2x2 plant G = [[s/((s+1)(s+2)), 1/(s+3)], [0, 1/(s+4)]] after ZOH: DC gain of rank 1, zero at z = 1.",
+        source="constructed for this suite: G(s) = [[s/((s+1)(s+2)), 1/(s+3)], [0, 1/(s+4)]], ZOH at 0.1 s",
+        problem=p, x0=np.zeros(4), r_const=np.array([1.0, 0.5]), horizon=K,
+        references=_freeze(_refs(K, dt, amplitude=[1.0, 0.5], slope=[0.1, 0.05], period=5.0, hold=3.0, start=0.5)),
+        tags=("square", "degenerate", "zero-at-1"),
+        notes=_WASHOUT_NOTES + "G(0) = [[0, 1/3], [0, 1/4]] has rank 1 (det G(s) = s/((s+1)(s+2)(s+4))). "
+              "Only references r with r1/r2 = 4/3 are reachable in steady state. Q1 = diag(1, 0, 0, 0), "
+              "Q2 = 10 I, R = I.")
+
+
+# ============================================================================ DAREX
+_DAREX = ("P. Benner, A. J. Laub, V. Mehrmann, \"A collection of benchmark examples for the numerical solution "
+          "of algebraic Riccati equations II: discrete-time case\", Tech. Rep. SPC 95_23, TU Chemnitz-Zwickau, "
+          "1995; data as in scipy/linalg/tests/test_solvers.py, TestSolveDiscreteAre")
+
+
+@register("darex-11")
+def darex_11() -> Variant:
+    """DAREX case 'darex #11' of scipy's tests (9 states, 3 inputs); C_r picks states 1 and 5."""
+    A = 0.001 * np.array(
+        [[870.1, 135.0, 11.59, .5014, -37.22, .3484, 0, 4.242, 7.249],
+         [76.55, 897.4, 12.72, 0.5504, -40.16, .3743, 0, 4.53, 7.499],
+         [-127.2, 357.5, 817, 1.455, -102.8, .987, 0, 11.85, 18.72],
+         [-363.5, 633.9, 74.91, 796.6, -273.5, 2.653, 0, 31.72, 48.82],
+         [-960, 1645.9, -128.9, -5.597, 71.42, 7.108, 0, 84.52, 125.9],
+         [-664.4, 112.96, -88.89, -3.854, 84.47, 13.6, 0, 144.3, 101.6],
+         [-410.2, 693, -54.71, -2.371, 66.49, 12.49, .1063, 99.97, 69.67],
+         [-179.9, 301.7, -23.93, -1.035, 60.59, 22.16, 0, 213.9, 35.54],
+         [-345.1, 580.4, -45.96, -1.989, 105.6, 19.86, 0, 219.1, 215.2]])
+    B = 0.001 * np.array([[4.7600, -0.5701, -83.6800],
+                          [0.8790, -4.7730, -2.7300],
+                          [1.4820, -13.1200, 8.8760],
+                          [3.8920, -35.1300, 24.8000],
+                          [10.3400, -92.7500, 66.8000],
+                          [7.2030, -61.5900, 38.3400],
+                          [4.4540, -36.8300, 20.2900],
+                          [1.9710, -15.5400, 6.9370],
+                          [3.7730, -30.2800, 14.6900]])
+    Cr = np.zeros((2, 9))
+    Cr[0, 0] = Cr[1, 4] = 1.0
+    p = TrackingProblem(A=A, B=B, Cr=Cr, Q1=np.zeros(9), Q2=[50, 50], R=np.ones(3), name="darex-11",
+                        description="DAREX darex #11 (scipy numbering), tracks x1 and x5", source=_DAREX, dt=1.0)
+    K = settling_horizon(p)
+    return Variant(
+        name="darex-11",
+        description="DAREX benchmark (scipy's 'darex #11'): 9 states, 3 inputs, badly scaled B; tracks x1, x5 (r = 2 < m = 3).",
+        source=_DAREX + ", case 'darex #11' (TEST CASE 14)",
+        problem=p, x0=np.zeros(9), r_const=np.array([1.0, -0.5]), horizon=K,
+        references=_freeze(_refs(K, 1.0, amplitude=[1.0, -0.5], slope=[0.01, -0.005], period=100.0, hold=50.0,
+                                 start=5.0)),
+        tags=("under", "ill-conditioned", "darex"),
+        notes="Data exactly as scipy's 'darex #11' (A, B scaled by 1e-3, Q = diag(50,0,0,0,50,0,0,0,0), R = I). "
+              "C_r = rows e1, e5 (the two weighted states), Q2 = diag(50, 50), Q1 = 0, so Q = C-bar^T Q1 C-bar "
+              "+ C_r^T Q2 C_r equals the benchmark's Q exactly and the DARE (9) is the benchmark's. r = 2 < m = 3: "
+              "pinv case of (14). Unit sample time (dt = 1, the benchmark is discrete). The scipy case numbering "
+              "(#11) is scipy's comment; we did not map it to the report's own example numbers.")
+
+
+@register("darex-12")
+def darex_12() -> Variant:
+    """DAREX 'darex #12' (scipy: 'numerically least accurate example'): A = [[0, 1e6], [0, 0]]."""
+    p = TrackingProblem(A=[[0.0, 1e6], [0.0, 0.0]], B=[[0.0], [1.0]], Cr=[[1.0, 0.0]], Q1=[0, 1], Q2=[1], R=[1],
+                        name="darex-12", description="DAREX darex #12 (scipy numbering), tracks x1", source=_DAREX, dt=1.0)
+    K = settling_horizon(p)
+    return Variant(
+        name="darex-12",
+        description="DAREX benchmark (scipy's 'darex #12', its least accurate case): A = [[0, 1e6], [0, 0]], tracks x1.",
+        source=_DAREX + ", case 'darex #12' (TEST CASE 15)",
+        problem=p, x0=np.array([0.0, 1e-6]), r_const=np.array([1.0]), horizon=K,
+        references=_freeze(_refs(K, 1.0, amplitude=[1.0], slope=[0.1], period=20.0, hold=10.0, start=2.0)),
+        tags=("square", "ill-conditioned", "darex"),
+        notes="Data as scipy's 'darex #12': A = [[0, 1e6], [0, 0]], B = [0, 1]^T, Q = I, R = 1. C_r = [1, 0], "
+              "Q2 = 1, Q1 = diag(0, 1) so Q = I exactly. A is nilpotent and the optimal Kx is (numerically) zero, "
+              "so phi = A - B Kx is nilpotent (a rare case where the proof's word 'nilpotent' is true). "
+              "I - phi = [[1, -1e6], [0, 1]] has determinant 1 but condition number ~1e12, at the limit "
+              "tolerances.MAX_CONDITION, so design() may refuse (12) with SingularSteadyStateError although "
+              "(12) holds exactly: a scaling, not a singularity. dt = 1 (discrete benchmark).")
+
+
+@register("darex-13")
+def darex_13() -> Variant:
+    """DAREX 'darex #13': Q = R = 1e6·I, A with eigenvalues 3, 1, 0; C_r picks x1, x2 (r = 2 < m = 3)."""
+    A = np.array([[16.0, 10.0, -2.0], [10.0, 13.0, -8.0], [-2.0, -8.0, 7.0]]) / 9.0
+    p = TrackingProblem(A=A, B=np.eye(3), Cr=np.eye(3)[:2], Q1=1e6 * np.ones(3), Q2=1e6 * np.ones(2),
+                        R=1e6 * np.ones(3), name="darex-13",
+                        description="DAREX darex #13 (scipy numbering), tracks x1, x2", source=_DAREX, dt=1.0)
+    K = settling_horizon(p)
+    return Variant(
+        name="darex-13",
+        description="DAREX benchmark (scipy's 'darex #13'): Q = R = 1e6 I, open-loop eigenvalues 3, 1, 0; tracks x1, x2 (r = 2 < m = 3).",
+        source=_DAREX + ", case 'darex #13' (TEST CASE 16)",
+        problem=p, x0=np.array([0.1, 0.0, -0.1]), r_const=np.array([1.0, -1.0]), horizon=K,
+        references=_freeze(_refs(K, 1.0, amplitude=[1.0, -1.0], slope=[0.1, -0.1], period=20.0, hold=10.0,
+                                 start=2.0)),
+        tags=("under", "ill-conditioned", "darex", "unstable"),
+        notes="Data as scipy's 'darex #13': A = [[16, 10, -2], [10, 13, -8], [-2, -8, 7]]/9 (eigenvalues 3, 1, 0: "
+              "unstable, with a mode ON the unit circle), B = I, Q = R = 1e6 I (large weights: residuals are large "
+              "in absolute terms; scipy's test accepts 1e-4). C_r = first two rows of I, Q2 = 1e6 I, Q1 = 1e6 I, "
+              "so Q = C-bar^T Q1 C-bar + C_r^T Q2 C_r = 1e6 I exactly. dt = 1.")
