@@ -28,7 +28,8 @@ class PartialDesign:
     P: np.ndarray
     Kx: np.ndarray
     phi: np.ndarray
-    F: np.ndarray
+    F: np.ndarray | None
+    """None when I − φ is numerically singular (then ``error`` says so)"""
     F_scale: float
     """‖C_r‖·‖(I − φ)^-1 B‖: the size F would have without cancellation (reference of the rank test)"""
     tracker: Tracker | None
@@ -43,7 +44,10 @@ def partial_design(problem) -> PartialDesign:
     P = solve_dare(problem.A, problem.B, problem.Q, problem.R)
     Kx = state_feedback_gain(problem.A, problem.B, problem.R, P)
     phi = problem.A - problem.B @ Kx
-    X = np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
+    try:
+        X = np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
+    except NumericalError as exc:  # (12) numerically violated: F of (14) cannot be formed
+        return PartialDesign(P=P, Kx=Kx, phi=phi, F=None, F_scale=float("nan"), tracker=None, error=exc)
     F = problem.Cr @ X
     F_scale = float(np.linalg.norm(problem.Cr, 2) * np.linalg.norm(X, 2))
     try:

@@ -7,7 +7,7 @@ import numpy as np
 from .. import tolerances as tol
 from ..design import dare_residual
 from ..errors import NumericalError
-from ..results import CONFIRMED, ERROR, REFUTED
+from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from . import check
 from ._common import new_result, partial_design
 
@@ -93,21 +93,32 @@ def eq12_nonsingular(variant):
     try:
         d = partial_design(p)
     except NumericalError as exc:
-        # _closed_loop_at_one raises SingularSteadyStateError exactly when (12) fails
-        res.verdict = REFUTED if "I − A + B·Kx" in str(exc) else ERROR
         res.reason = f"{type(exc).__name__}: {exc}"
         return res
+    lam = np.linalg.eigvals(d.phi)
+    dist1 = float(np.min(np.abs(1.0 - lam)))
+    res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, 0.0, ">")
     M = np.eye(p.n) - d.phi
     s = np.linalg.svd(M, compute_uv=False)
-    res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], 1 / tol.MAX_CONDITION, ">")
+    well = res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], 1 / tol.MAX_CONDITION, ">",
+                       note="below this, (11) is numerically singular")
     det = float(np.linalg.det(M))
-    charpoly_at_1 = float(np.real(np.prod(1.0 - np.linalg.eigvals(d.phi))))
+    charpoly_at_1 = float(np.real(np.prod(1.0 - lam)))
     res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), 1e-300),
                 tol.FORMULA_RTOL * p.n * float(np.linalg.cond(M)),
                 note="(12): det(zI − φ) at z = 1 from the eigenvalues vs the determinant")
     res.measure("φ_c(1) = det(I − A + B Kx)", det, relation="info")
-    ok = all(m.passed for m in res.measurements if m.passed is not None)
-    res.verdict = CONFIRMED if ok else REFUTED
+    if well.passed and all(m.passed for m in res.measurements if m.passed is not None):
+        res.verdict = CONFIRMED
+    elif dist1 > 0 and not well.passed:
+        res.verdict = CONDITIONAL
+        res.reason = (f"(12) holds in exact arithmetic (ρ(φ) < 1, nearest closed-loop pole at distance {dist1:.3g} "
+                      f"from z = 1) but I − φ has condition number {s[0] / s[-1]:.3g}: the steady state (11) and "
+                      "F of (14) are numerically meaningless for this model. (12) holds only with a margin the "
+                      "paper does not state.")
+    else:
+        res.verdict = REFUTED
+        res.reason = "a closed-loop pole at z = 1 or an inconsistent characteristic polynomial"
     return res
 
 
@@ -133,6 +144,10 @@ def rank_F(variant):
         d = partial_design(p)
     except NumericalError as exc:
         res.reason = f"{type(exc).__name__}: {exc}"
+        return res
+    if d.F is None:
+        res.verdict = NOT_APPLICABLE
+        res.reason = f"F of (14) cannot be formed: {d.error}"
         return res
     rank, s, thresh = d.rank_F()
     expected = min(p.r, p.m)

@@ -9,7 +9,7 @@ from .. import tolerances as tol
 from ..costs import two_norm_trapezoid
 from ..design import steady_state
 from ..errors import NumericalError
-from ..references import constant, ramp
+from ..references import constant, ramp, step
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from ..simulation import LAWS, simulate
 from . import check
@@ -118,7 +118,7 @@ def phi_nilpotent(variant):
     except NumericalError as exc:
         res.reason = f"{type(exc).__name__}: {exc}"
         return res
-    n = variant.problem.n
+    n = variant.problem.n  # φ exists whenever the DARE does; F is not needed here
     phin = np.linalg.matrix_power(d.phi, n)
     nrm = float(np.linalg.norm(phin, 2))
     sc = max(float(np.linalg.norm(d.phi, 2)), 1.0) ** n
@@ -146,6 +146,10 @@ def thm2_zero_error(variant):
         d = partial_design(p)
     except NumericalError as exc:
         res.reason = f"{type(exc).__name__}: {exc}"
+        return res
+    if d.F is None:
+        res.verdict = NOT_APPLICABLE
+        res.reason = f"F of (14) cannot be formed: {d.error}"
         return res
     if d.tracker is None:
         # (14) has no solution. Every steady state of (10) has C_r x∞ = F·(something) ∈ range F.
@@ -428,3 +432,60 @@ def table1(variant):
                                         "output": tj.y_r[::step, j].tolist()},
                              "xlabel": "t [s]", "ylabel": lab} for j, lab in enumerate(p.output_labels)]
     return _verdict_from_measurements(res, "a Table I claim does not hold on this model")
+
+
+#: "without significant increase in input energy" (Section IV) read as: energy ratio (17)/(15) ≤ 1 + this
+SIGNIFICANT_ENERGY_INCREASE = 0.10
+_SMOOTH_KINDS = ("ramp", "ramp_then_hold", "sinusoid", "paper")
+#: sample at which the test step of extrapolation_energy jumps from 0 to r∞
+_STEP_AT = 10
+
+
+@check("extrapolation_energy", claim="Section IV: for smooth references (17) tracks as well as (15) without "
+       "significant increase in input energy; for step-like references the input energy increases significantly.",
+       equations="(17)")
+def extrapolation_energy(variant):
+    res = new_result("extrapolation_energy")
+    tr = tracker_or_na(variant, res)
+    if tr is None:
+        return res
+    p = variant.problem
+    dt = p.dt or 1.0
+    rows = []
+    smooth_ok, step_ok, seen_smooth, seen_step = True, True, False, False
+    K = variant.horizon
+    refs = {"step at k = %d" % _STEP_AT: step(K + 1, variant.r_const, start=_STEP_AT)}
+    refs.update({nm: rf for nm, rf in variant.references.items() if nm in _SMOOTH_KINDS})
+    for name, ref in refs.items():
+        a = simulate(p, tr, ref, variant.x0, law="preview")
+        b = simulate(p, tr, ref, variant.x0, law="extrapolation")
+        ea = float(np.sum(two_norm_trapezoid(a.u, dt) ** 2))
+        eb = float(np.sum(two_norm_trapezoid(b.u, dt) ** 2))
+        na = float(np.linalg.norm(two_norm_trapezoid(a.e, dt)))
+        nb = float(np.linalg.norm(two_norm_trapezoid(b.e, dt)))
+        ratio = eb / max(ea, 1e-300)
+        rows.append([name, ea, eb, ratio, na, nb])
+        if name in _SMOOTH_KINDS:
+            seen_smooth = True
+            m = res.measure(f"[{name}] input energy (17)/(15)", ratio, 1 + SIGNIFICANT_ENERGY_INCREASE,
+                            note="smooth: no significant increase claimed")
+            smooth_ok &= bool(m.passed)
+        else:
+            seen_step = True
+            m = res.measure(f"[{name}] input energy (17)/(15)", ratio, 1 + SIGNIFICANT_ENERGY_INCREASE, ">",
+                            note="step-like: significant increase claimed")
+            step_ok &= bool(m.passed)
+    res.details["tables"] = [{"title": "Input energy Σ‖u‖² and error norms, (15) vs (17)",
+                              "columns": ["reference", "energy (15)", "energy (17)", "ratio", "‖e‖ (15)", "‖e‖ (17)"],
+                              "rows": rows}]
+    if not (seen_smooth or seen_step):
+        res.verdict = NOT_APPLICABLE
+        res.reason = "the variant has no step or smooth reference to compare"
+        return res
+    if smooth_ok and step_ok:
+        res.verdict = CONFIRMED
+    else:
+        res.verdict = REFUTED
+        res.reason = ("smooth references need significantly more input energy under (17)" if not smooth_ok else
+                      "a step reference does not increase the input energy significantly under (17)")
+    return res

@@ -1,0 +1,89 @@
+"""Printing support for the standalone scripts in ``proofs/``: a claim, numbered steps, a verdict.
+
+Each step shows the paper's formula value beside an independent computation, their difference,
+the tolerance and whether the step holds — the scripts read like the proofs they check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+
+import numpy as np
+
+__all__ = ["ProofPrinter", "model_argument_parser", "load_variant_arg", "fmt"]
+
+
+def fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.4g}"
+    arr = np.asarray(value)
+    if arr.dtype.kind in "fc" and arr.size <= 6:
+        return np.array2string(arr, precision=4, suppress_small=False)
+    if arr.dtype.kind in "fc":
+        return f"array{arr.shape}, ‖·‖ = {np.linalg.norm(arr):.4g}"
+    return str(value)
+
+
+class ProofPrinter:
+    """Prints a claim, proof steps as a table, and a verdict; collects pass/fail of each step."""
+
+    def __init__(self, title: str, claim: str, *, out=None):
+        self.out = out or sys.stdout
+        self.steps: list[tuple] = []
+        self.failed = 0
+        w = self.out.write
+        w(f"{title}\n{'=' * len(title)}\n")
+        w(textwrap.fill("Claim: " + claim, 100) + "\n\n")
+
+    def note(self, text: str) -> None:
+        self.out.write(textwrap.fill(text, 100) + "\n")
+
+    def step(self, label: str, formula, independent, difference: float | None, tolerance: float | None,
+             *, holds: bool | None = None) -> bool | None:
+        """One proof step: the paper's formula value, an independent value, |difference| vs tolerance."""
+        if holds is None and difference is not None and tolerance is not None:
+            holds = bool(difference <= tolerance)
+        if holds is False:
+            self.failed += 1
+        self.steps.append((label, formula, independent, difference, tolerance, holds))
+        mark = {True: "holds", False: "FAILS", None: "info"}[holds]
+        self.out.write(f"  {label}\n      formula:     {fmt(formula)}\n      independent: {fmt(independent)}\n"
+                       f"      difference:  {fmt(difference)}   tolerance: {fmt(tolerance)}   -> {mark}\n")
+        return holds
+
+    def verdict(self, verdict: str, reason: str = "") -> int:
+        self.out.write(f"\nVerdict: {verdict.upper()}\n")
+        if reason:
+            self.out.write(textwrap.fill(reason, 100) + "\n")
+        return 0
+
+
+def model_argument_parser(description: str, *, default_model: str = "quadrotor") -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--model", default=default_model,
+                    help=f"a built-in variant name (lqt-verify variants) or a model file (default {default_model})")
+    return ap
+
+
+def load_variant_arg(name: str):
+    """A built-in variant by name, or a model file path."""
+    from pathlib import Path
+
+    from .variants import get_variant, variant_names
+
+    if name in variant_names():
+        return get_variant(name)
+    if Path(name).exists():
+        from .modelfile import load_model
+
+        return load_model(name)
+    raise SystemExit(f"error: --model {name!r} is neither a built-in variant ({', '.join(variant_names())}) "
+                     "nor an existing model file")
