@@ -45,6 +45,24 @@ STEADY_STATE_RTOL = 1e-8
 #: a quantity "at round-off level": ‖value‖ <= ROUNDOFF_RTOL·scale
 ROUNDOFF_RTOL = 1e-10
 
+# --- literal centralized cost (8) and preview optimality (lqt_verify.qp) ------------------
+#: least-squares residual of [q; s] against the row space of [A − I, B], relative to
+#: ‖Q‖(‖x∞‖ + ‖x̃∞‖) + ‖R‖‖u∞‖. A dense lstsq of a well-conditioned (n + m) × n system is
+#: accurate to ~cond·eps; 1e-8 admits cond up to ~1e7 and is still far below any g that
+#: changes the verdict (a relative g of 1e-8 gives a per-step gain of order 1e-16·scale).
+ROWSPACE_RTOL = 1e-8
+#: measured slope of J_c(N) vs N against the slope predicted by the best steady state,
+#: relative to |predicted| + (cost tolerance)/ΔN. The transient parts of J_c(N) converge
+#: geometrically (turnpike), so at N = 400…800 the slope is exact to far better than 1e-4.
+SLOPE_RTOL = 1e-4
+#: a reference counts as "smooth" (Section VI) when the one-step linear-extrapolation error
+#: max‖r_{k+2} − 2r_{k+1} + r_k‖ of (17) is at most this fraction of its range max‖r_k − r_0‖
+#: (a step: 1; a ramp held after 50 samples: 0.02; a sinusoid of period 100 samples: 0.004)
+SMOOTH_EXTRAPOLATION_RTOL = 0.05
+#: "(17) gives the same good tracking performance as (15)" (Section VI), read as: cost (5) of
+#: law (17) at most 10 % above that of law (15). Fixed before any run, not fitted to results.
+EXTRAPOLATION_COST_FACTOR = 1.10
+
 
 def scale(*arrays) -> float:
     """Sum of 2-norms of the given arrays, floored at the smallest normal float.

@@ -1,0 +1,255 @@
+"""Solver cross-checks with cvxpy + Clarabel (issue 3, part 1): centered QP, literal cost (8), full preview.
+
+All the optimization is in :mod:`lqt_verify.qp`; these functions choose the horizons, turn the
+measured numbers into a verdict and fill ``details`` (tables and plots) for the report.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import qp
+from ..design import steady_state
+from .. import tolerances as tol
+from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
+from . import check
+from ._common import new_result, tracker_or_na
+
+__all__ = ["ih_vs_centered_qp", "literal_cost_8", "preview_optimality_gap", "centered_horizons",
+           "PREVIEW_QP_MAX_STEPS"]
+
+#: longest horizon of the centered ladder (keeps each check ≲ 1 s on a 10-state model)
+_CENTERED_N_CAP = 800
+#: the reference samples used by the full-preview QP are capped at this many steps
+PREVIEW_QP_MAX_STEPS = 300
+_EARLY = 10
+
+
+def centered_horizons(rho: float, *, cap: int = _CENTERED_N_CAP) -> tuple[tuple[int, ...], bool]:
+    """Ladder of horizons for the centered check from the closed-loop spectral radius ρ.
+
+    The effect of the terminal constraint on the early inputs decays like ρ^N, so the largest N is
+    the one with ρ^N ≤ 1e-3·QP_RTOL (at least 40, at most ``cap``); the ladder is N/8, N/4, N/2, N.
+    Returns (horizons, capped).
+    """
+    target = 1e-3 * tol.QP_RTOL
+    need = 40 if rho <= 0 else int(math.ceil(math.log(target) / math.log(rho))) if rho < 1 else cap + 1
+    capped = need > cap
+    Nmax = min(max(need, 40), cap)
+    hs = tuple(sorted({max(5, Nmax // 8), max(5, Nmax // 4), max(5, Nmax // 2), Nmax}))
+    return hs, capped
+
+
+def _qp_row(r):
+    return [r.status, r.iterations, round(r.compile_time, 6), round(r.solve_time, 6)]
+
+
+@check("ih_vs_centered_qp", claim="For a constant reference, law (15) is the LQ-optimal controller about its "
+       "steady state: u_k = u∞ − Kx(x_k − x∞) minimizes the centered cost (Clarabel QP).",
+       equations="(9), (15), (21)")
+def ih_vs_centered_qp(variant):
+    res = new_result("ih_vs_centered_qp")
+    t = tracker_or_na(variant, res)
+    if t is None:
+        return res
+    p = variant.problem
+    r_inf, x0 = variant.r_const, variant.x0
+    hs, capped = centered_horizons(float(t.certificates.spectral_radius))
+    ag = qp.centered_agreement(p, t, r_inf, x0, hs, early=_EARLY, terminal="equality")
+    Nc = min(50, hs[-1])
+    agc = qp.centered_agreement(p, t, r_inf, x0, (Nc,), early=_EARLY, terminal="cost")
+    qc = agc.results[0]
+    x_inf, _ = steady_state(t, r_inf)
+    dx0 = np.asarray(x0, dtype=float) - x_inf
+    J_formula = 0.5 * float(dx0 @ t.P @ dx0)
+    note_case = ("" if p.case != "over" else
+                 "r > m: (x∞, u∞) is the least-squares steady state of (23) (e∞ ≠ 0); the check is that (15) is "
+                 "the LQR about the steady state it converges to. ")
+    if capped:
+        res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", ag.du_early[-1],
+                    relation="info", note=f"horizon capped at {hs[-1]}: ρ = "
+                    f"{t.certificates.spectral_radius:.6g} too close to 1 for ρ^N ≤ 1e-9")
+    else:
+        res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", ag.du_early[-1],
+                    tol.QP_RTOL)
+    res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {Nc} (terminal cost P)", agc.du_early[0], tol.QP_RTOL,
+                note="P is the infinite-horizon cost-to-go: exact for every N")
+    res.measure("|J_QP(terminal P) − ½δx0ᵀPδx0| / max(½δx0ᵀPδx0, tiny)",
+                abs(qc.cost - J_formula) / max(abs(J_formula), np.finfo(float).tiny), tol.QP_RTOL,
+                note="optimal value of the centered problem in closed form")
+    res.measure("|solver objective − recomputed cost| / |cost| (terminal P)",
+                abs(qc.objective - qc.cost) / max(abs(qc.cost), np.finfo(float).tiny), tol.QP_RTOL)
+    res.measure("max primal residual (ours)", max(r.primal_residual for r in ag.results + agc.results),
+                tol.QP_RTOL)
+    res.measure("early |Δu| at the smallest N (shows the ladder falls)", ag.du_early[0], relation="info")
+    ok = all(m.passed for m in res.measurements if m.passed is not None)
+    res.verdict = CONFIRMED if ok else REFUTED
+    res.reason = note_case + (
+        f"centered QP = law (15): early max|Δu|/max|u| falls {ag.du_early[0]:.2e} → {ag.du_early[-1]:.2e} over "
+        f"N = {hs[0]} … {hs[-1]}; with terminal cost P it is {agc.du_early[0]:.2e} at N = {Nc}"
+        if ok else "the centered QP does not reproduce law (15): see the failing measurements")
+    prof = np.maximum(ag.du_profile, 1e-18)
+    res.details["plots"] = [{
+        "title": f"|u_QP,k − u_(15),k| / max|u|, N = {hs[-1]} (terminal x_N = x∞; zeros drawn at 1e-18)",
+        "kind": "semilogy", "x": list(range(len(prof))), "series": {"|Δu_k|": prof.tolist()},
+        "xlabel": "k", "ylabel": "relative |Δu_k|"}]
+    rows = [[N, float(d), "x_N = x∞", *_qp_row(r)] for N, d, r in zip(ag.horizons, ag.du_early, ag.results)]
+    rows.append([Nc, float(agc.du_early[0]), "terminal P", *_qp_row(qc)])
+    res.details["tables"] = [{"title": "Centered QP (Clarabel) vs law (15)",
+                              "columns": ["N", f"max_k<{_EARLY} |Δu|/max|u|", "terminal", "status", "iterations",
+                                          "compile s", "solve s"], "rows": rows}]
+    return res
+
+
+@check("literal_cost_8", claim="Law (15) makes the centralized cost (8) finite and is its minimizer.",
+       equations="(8), Section IV")
+def literal_cost_8(variant):
+    res = new_result("literal_cost_8")
+    t = tracker_or_na(variant, res)
+    if t is None:
+        return res
+    p = variant.problem
+    r_inf, x0 = variant.r_const, variant.x0
+    cond = qp.literal_cost_condition(p, t, r_inf)
+    L = qp.literal_cost_ladder(p, t, r_inf, x0)
+    dN = L.horizons[-1] - L.horizons[-2]
+    slope_tol = tol.SLOPE_RTOL * (abs(cond.predicted_slope) + L.cost_tolerance / dN)
+    slope_err = abs(L.slopes[-1] - cond.predicted_slope)
+    res.measure("row-space residual of [q; s] against [A − I, B] (relative)", cond.residual, cond.tolerance,
+                note="≤ tolerance ⇔ the linear terms of ℓ telescope ⇔ (8) is bounded below")
+    res.measure("ℓ(x∞, u∞) = ½e∞ᵀQ2e∞", cond.ell_inf, cond.ell_tolerance,
+                note="the summand of (8) at the law's own steady state; non-zero ⇒ J_c(law) = ∞")
+    res.measure("predicted slope of J_c(N) (best steady state)", cond.predicted_slope, relation="info")
+    res.measure(f"measured slope (J_c({L.horizons[-1]}) − J_c({L.horizons[-2]}))/{dN}", L.slopes[-1],
+                relation="info")
+    res.measure("|measured − predicted slope|", slope_err, slope_tol)
+    res.measure("J_c(law (15))", L.Jc_law, relation="info", note=f"law simulated {L.law_steps} steps; last "
+                f"summand {L.law_summand_limit:.3g}, tail bound {L.law_tail_bound:.3g}")
+    res.measure(f"J_c(N = {L.horizons[-1]}) of the QP", L.Jc_qp[-1], relation="info")
+    res.measure("cost tolerance", L.cost_tolerance, relation="info")
+    res.measure("max primal residual (ours)", max(r.primal_residual for r in L.results), tol.QP_RTOL)
+    predicted = cond.predicted_verdict
+    table_rows = []
+    for N, J, Jp, d, r in zip(L.horizons, L.Jc_qp, L.Jc_law_partial, L.du_early, L.results):
+        ref_val = L.Jc_law if math.isfinite(L.Jc_law) else Jp
+        table_rows.append([N, float(J), float(ref_val), float(J - ref_val), float(d), *_qp_row(r)])
+    ref_label = "J_c(law)" if math.isfinite(L.Jc_law) else "Σ_{k<N} ℓ_k along law (15)"
+    res.details["tables"] = [{
+        "title": "Literal cost (8) with x_N = x∞: Clarabel QP ladder vs law (15)",
+        "columns": ["N", "J_c(N) QP", ref_label, "difference", f"max_k<{_EARLY} |Δu|/max|u|", "status",
+                    "iterations", "compile s", "solve s"], "rows": table_rows}, {
+        "title": "Analytic condition (expansion of ℓ about (x∞, u∞))",
+        "columns": ["quantity", "value"],
+        "rows": [["row-space residual", cond.residual], ["tolerance", cond.tolerance],
+                 ["ℓ(x∞, u∞)", cond.ell_inf], ["predicted slope", cond.predicted_slope],
+                 ["predicted verdict", predicted], ["numerical verdict", L.verdict]]}]
+    series = {"J_c(N) of the QP": L.Jc_qp.tolist()}
+    if math.isfinite(L.Jc_law):
+        series["J_c(law (15))"] = [L.Jc_law] * len(L.horizons)
+    else:
+        series["Σ_{k<N} ℓ_k along law (15)"] = L.Jc_law_partial.tolist()
+    res.details["plots"] = [{"title": "Literal centralized cost (8) vs horizon", "kind": "line",
+                             "x": list(L.horizons), "series": series, "xlabel": "N", "ylabel": "J_c"}]
+    res.details["condition"] = {"residual": cond.residual, "tolerance": cond.tolerance, "ell_inf": cond.ell_inf,
+                                "predicted_slope": cond.predicted_slope, "predicted_verdict": predicted,
+                                "best_steady_state_x": cond.best_steady_state[0].tolist(),
+                                "best_steady_state_u": cond.best_steady_state[1].tolist()}
+    if L.verdict != predicted or slope_err > slope_tol:
+        res.verdict = ERROR
+        res.reason = (f"analysis and numbers disagree: analytic condition predicts {predicted!r} (residual "
+                      f"{cond.residual:.3g}, ℓ∞ = {cond.ell_inf:.3g}, slope {cond.predicted_slope:.6g}) but the "
+                      f"ladder gives {L.verdict!r} (slope {L.slopes[-1]:.6g}, J_c(N_max) = {L.Jc_qp[-1]:.10g}, "
+                      f"J_c(law) = {L.Jc_law:.10g})")
+        return res
+    if L.verdict == "bounded-optimal":
+        res.verdict = CONFIRMED
+        res.reason = (f"(8) is bounded (row-space residual {cond.residual:.2e}): J_c(N) → J_c(law) = "
+                      f"{L.Jc_law:.10g} (|J_c({L.horizons[-1]}) − J_c(law)| = {abs(L.Jc_qp[-1] - L.Jc_law):.2e}) "
+                      f"and the QP controls converge to (15) ({L.du_early[-1]:.2e})")
+    elif L.verdict == "unbounded":
+        ce = L.counterexample
+        res.verdict = REFUTED
+        res.reason = (f"J_c(N) decreases without bound: slope {L.slopes[-1]:.6g} per step (predicted "
+                      f"{cond.predicted_slope:.6g} by the best steady state); counterexample trajectory with "
+                      f"J_c = {ce.cost:.10g} < J_c(law) = {L.Jc_law:.10g} (N = {ce.N}, x_N = x∞). The linear terms "
+                      f"of ℓ do not telescope: row-space residual {cond.residual:.3g} > {cond.tolerance:.0e}")
+    else:  # law-infinite
+        lim = float(L.Jc_law_partial[-1] - L.Jc_law_partial[-2]) / dN
+        res.measure("law summand limit vs ℓ(x∞, u∞): relative difference",
+                    abs(L.law_summand_limit - cond.ell_inf) / max(cond.ell_inf, np.finfo(float).tiny),
+                    tol.STEADY_STATE_RTOL)
+        res.verdict = REFUTED
+        res.reason = (f"(8) is infinite along law (15): its summand tends to ½e∞ᵀQ2e∞ = {cond.ell_inf:.6g} ≠ 0 "
+                      f"(measured {L.law_summand_limit:.6g}; partial sums grow by {lim:.6g} per step) because "
+                      f"e∞ ≠ 0 for r > m (23). The QP ladder's slope is {L.slopes[-1]:.6g} (predicted "
+                      f"{cond.predicted_slope:.6g})")
+    return res
+
+
+@check("preview_optimality_gap", claim="Section VI: law (17) gives the same good tracking performance as the "
+       "preview law (15) for smooth signals; both compared with the full-preview optimum of (5).",
+       equations="(5), (7), (15), (17)")
+def preview_optimality_gap(variant):
+    res = new_result("preview_optimality_gap")
+    t = tracker_or_na(variant, res)
+    if t is None:
+        return res
+    refs = dict(variant.references)
+    if not refs:
+        res.verdict = NOT_APPLICABLE
+        res.reason = "the variant has no time-varying references"
+        return res
+    p = variant.problem
+    rows, bad_qp, bad_ratio, smooth_ok, smooth_bad = [], [], [], [], []
+    for name, ref in refs.items():
+        ref = np.asarray(ref, dtype=float)[:PREVIEW_QP_MAX_STEPS + 1]
+        g = qp.optimality_gap(p, t, ref, variant.x0)
+        smooth = g.extrapolation_error <= tol.SMOOTH_EXTRAPOLATION_RTOL
+        r1715 = g.J_extrapolation / max(abs(g.J_preview), np.finfo(float).tiny)
+        res.measure(f"[{name}] |J_QP − J_(7)| / J", g.cost_rel_diff, tol.QP_RTOL)
+        res.measure(f"[{name}] max|u_QP − u_(7)| / max|u|", g.du_max, tol.QP_RTOL)
+        res.measure(f"[{name}] J_(15)/J_opt", g.ratio_preview, 1 - tol.QP_RTOL, ">=",
+                    note="a causal law cannot beat the optimum")
+        res.measure(f"[{name}] J_(17)/J_opt", g.ratio_extrapolation, 1 - tol.QP_RTOL, ">=")
+        if smooth:
+            res.measure(f"[{name}] J_(17)/J_(15) (smooth: extrapolation error {g.extrapolation_error:.3g})",
+                        r1715, tol.EXTRAPOLATION_COST_FACTOR)
+            (smooth_ok if r1715 <= tol.EXTRAPOLATION_COST_FACTOR else smooth_bad).append((name, r1715))
+        else:
+            res.measure(f"[{name}] J_(17)/J_(15) (not smooth: extrapolation error {g.extrapolation_error:.3g})",
+                        r1715, relation="info")
+        if g.cost_rel_diff > tol.QP_RTOL or g.du_max > tol.QP_RTOL:
+            bad_qp.append(name)
+        if min(g.ratio_preview, g.ratio_extrapolation) < 1 - tol.QP_RTOL:
+            bad_ratio.append(name)
+        rows.append([name, g.N, "yes" if smooth else "no", g.extrapolation_error, g.J_opt, g.J_recursion,
+                     g.J_preview, g.J_extrapolation, g.ratio_preview, g.ratio_extrapolation, r1715,
+                     g.cost_rel_diff, g.qp.status, g.qp.iterations, round(g.qp.solve_time, 6)])
+    res.details["tables"] = [{
+        "title": f"Cost (5) of laws (15), (17) vs the full-preview optimum (first ≤ {PREVIEW_QP_MAX_STEPS} steps)",
+        "columns": ["reference", "N", "smooth", "extrap. error", "J_opt (QP)", "J_opt (7)", "J_(15)", "J_(17)",
+                    "J_(15)/J_opt", "J_(17)/J_opt", "J_(17)/J_(15)", "|QP−(7)|/J", "status", "iterations",
+                    "solve s"], "rows": rows}]
+    if bad_qp or bad_ratio:
+        res.verdict = ERROR
+        res.reason = (f"the full-preview QP disagrees with the recursion (7) on {bad_qp}" if bad_qp else
+                      f"a law beats the optimum on {bad_ratio}: a bug, not a property of the paper")
+        return res
+    if not (smooth_ok or smooth_bad):
+        res.verdict = NOT_APPLICABLE
+        res.reason = (f"QP = recursion (7) on every reference, but none is smooth (extrapolation error > "
+                      f"{tol.SMOOTH_EXTRAPOLATION_RTOL}), so the Section VI claim is not tested here")
+        return res
+    crit = (f"J_(17)/J_(15) ≤ {tol.EXTRAPOLATION_COST_FACTOR} on references with extrapolation error ≤ "
+            f"{tol.SMOOTH_EXTRAPOLATION_RTOL}")
+    if smooth_bad:
+        res.verdict = REFUTED
+        res.reason = (f"QP = recursion (7); but (17) costs more than the stated factor on smooth references: "
+                      + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_bad) + f" (criterion {crit})")
+    else:
+        res.verdict = CONFIRMED
+        res.reason = (f"QP = recursion (7) on every reference; {crit} holds: "
+                      + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_ok))
+    return res
