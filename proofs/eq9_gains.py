@@ -26,17 +26,19 @@ def main(argv=None) -> int:
     p = var.problem
     pr = ProofPrinter(f"Gains of (9) on '{var.name}'", "Kx and K_Q of (9), as printed, define the tracker.")
     tr = design(p)
+    # the printed forms invert I + B R^-1 Bᵀ P: their accuracy is governed by that matrix's condition number
+    kappa = float(np.linalg.cond(np.eye(p.n) + p.B @ np.linalg.solve(p.R, p.B.T) @ tr.P))
+    pr.note(f"cond(I + B R^-1 Bᵀ P) = {kappa:.3g} (R^-1 has norm {1 / np.linalg.eigvalsh(p.R)[0]:.3g})")
     Kp = state_feedback_gain_paper_form(p.A, p.B, p.R, tr.P)
     pr.step("Kx: R^-1BᵀP[I + BR^-1BᵀP]^-1A (printed) vs (R + BᵀPB)^-1BᵀPA (stable)", Kp, tr.Kx,
-            tol.rel_diff(Kp, tr.Kx), tol.FORMULA_RTOL * max(1.0, float(np.linalg.cond(p.R))))
+            tol.rel_diff(Kp, tr.Kx), max(tol.FORMULA_RTOL, tol.EPS * kappa * p.n))
     KQp = reference_gain_paper_form(p, tr.P)
     pr.step("K_Q: R^-1Bᵀ[I + PBR^-1Bᵀ]^-1 Q C_rᵀ(C_rC_rᵀ)^-1 vs stable form", KQp, tr.KQ,
-            tol.rel_diff(KQp, tr.KQ), tol.FORMULA_RTOL * max(1.0, float(np.linalg.cond(p.R))))
+            tol.rel_diff(KQp, tr.KQ), max(tol.FORMULA_RTOL, tol.EPS * kappa * p.n))
     if p.C is not None:
         shape = (p.m, p.C.shape[0])
         pr.step("K_Q with the measured C as literally printed: shape (m, p) vs needed (m, r)", shape, tr.KQ.shape,
                 None, None, holds=shape == tr.KQ.shape)
-    pr.note("cond(R) = %.3g; with R = 1e-6·I the printed forms are equal in exact arithmetic." % np.linalg.cond(p.R))
     return pr.verdict("confirmed" if pr.failed == 0 else "refuted",
                       "(9) must read C_r, not C (see ERRATA.md).")
 

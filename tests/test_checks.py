@@ -1,0 +1,154 @@
+"""Every check on every built-in variant: the verdict must be the one the mathematics gives.
+
+The expected verdicts are not written down: each is predicted here from an independent
+computation (python-control's dlqr and its closed-loop poles, the invariance of rank F under a
+different state feedback, python-control's forced_response for ramps) and compared with the
+verdict the check reached from its own numbers.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from lqt_verify import tolerances as tol
+from lqt_verify.checks import check_ids
+from lqt_verify.errors import NumericalError
+from lqt_verify.results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
+from lqt_verify.variants import variant_names
+
+from ._results import results, variant
+
+VARIANTS = variant_names()
+CHECKS = check_ids()
+
+
+@pytest.mark.parametrize("check_id", CHECKS)
+@pytest.mark.parametrize("name", VARIANTS)
+def test_verdict_is_backed_by_numbers(name, check_id):
+    res = results(name)[check_id]
+    assert res.verdict != ERROR, f"{name}/{check_id}: {res.reason}"
+    if res.verdict in (CONFIRMED, REFUTED, CONDITIONAL):
+        graded = [m for m in res.measurements if m.passed is not None]
+        assert graded, f"{name}/{check_id}: a {res.verdict} verdict without a single graded measurement"
+        for m in graded:
+            assert m.tolerance is not None and np.isfinite(m.tolerance) or m.relation == "<", m
+    if res.verdict == CONFIRMED:
+        failed = [m.name for m in res.measurements if m.passed is False]
+        assert not failed, f"{name}/{check_id} confirmed although {failed} failed"
+    if res.verdict in (REFUTED, NOT_APPLICABLE, CONDITIONAL):
+        assert res.reason, f"{name}/{check_id}: {res.verdict} needs a reason"
+    if res.verdict == REFUTED:
+        assert any(m.passed is False for m in res.measurements), (
+            f"{name}/{check_id}: refuted, but no measurement failed its tolerance")
+
+
+# ----------------------------------------------------------------- independent predictions
+def _independent(name):
+    """Facts computed without lqt_verify.design: LQ gain and closed-loop poles from python-control."""
+    v = variant(name)
+    p = v.problem
+    K, _, E = control.dlqr(p.A, p.B, p.Q, p.R)
+    # rank F is invariant under state feedback: use a different stabilizing gain
+    K2, _, _ = control.dlqr(p.A, p.B, np.eye(p.n), np.eye(p.m))
+    X2 = np.linalg.solve(np.eye(p.n) - p.A + p.B @ K2, p.B)
+    F2 = p.Cr @ X2
+    s = np.linalg.svd(F2, compute_uv=False)
+    rank2 = int(np.count_nonzero(s > tol.RANK_RTOL * max(F2.shape) * np.linalg.norm(p.Cr, 2) * np.linalg.norm(X2, 2)))
+    return {"K": np.asarray(K), "poles": np.asarray(E), "rank_F": rank2, "full_rank": rank2 == min(p.r, p.m)}
+
+
+def _design_exists(name) -> bool:
+    from lqt_verify import design
+
+    try:
+        design(variant(name).problem)
+        return True
+    except NumericalError:
+        return False
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_closed_loop_stable_matches_dlqr_poles(name):
+    poles = _independent(name)["poles"]
+    expected = CONFIRMED if np.max(np.abs(poles)) < 1 else REFUTED
+    assert results(name)["closed_loop_stable"].verdict == expected
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_phi_nilpotent_matches_dlqr_poles(name):
+    rho = float(np.max(np.abs(_independent(name)["poles"])))
+    expected = REFUTED if rho > 1e-6 else CONFIRMED
+    assert results(name)["phi_nilpotent"].verdict == expected, f"ρ(φ) from dlqr = {rho}"
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_rank_F_matches_rank_under_another_feedback(name):
+    res = results(name)["rank_F"]
+    if res.verdict == NOT_APPLICABLE:
+        pytest.skip(res.reason)
+    ind = _independent(name)
+    assert res.verdict == (CONFIRMED if ind["full_rank"] else REFUTED), ind["rank_F"]
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_theorem2_verdict(name):
+    """Zero error holds iff F has full rank (r ≤ m); for r > m the error (23) is confirmed."""
+    v = variant(name)
+    res = results(name)["thm2_zero_error"]
+    if res.verdict == NOT_APPLICABLE:
+        assert not _design_exists(name)
+        return
+    ind = _independent(name)
+    if ind["full_rank"]:
+        assert res.verdict == CONFIRMED, res.reason
+    else:
+        assert v.problem.r <= v.problem.m and res.verdict == REFUTED
+
+
+@pytest.mark.parametrize("check_id", ["thm1_stability", "extrapolation_constant", "thm3_separation"])
+@pytest.mark.parametrize("name", VARIANTS)
+def test_true_theorems_confirmed_where_the_tracker_exists(name, check_id):
+    res = results(name)[check_id]
+    if not _design_exists(name) or (check_id == "thm3_separation" and variant(name).estimator is None):
+        assert res.verdict == NOT_APPLICABLE
+    else:
+        assert res.verdict == CONFIRMED, res.reason
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_ramp_error_matches_independent_simulation(name):
+    """Simulate law (15) on a ramp with python-control's forced_response and compare the verdict."""
+    res = results(name)["ramp_error"]
+    if not _design_exists(name):
+        assert res.verdict == NOT_APPLICABLE
+        return
+    from lqt_verify import design
+
+    v = variant(name)
+    p = v.problem
+    tr = design(p)
+    K = max(v.horizon, 50)
+    b = v.r_const / K
+    k = np.arange(K + 3)
+    r = b[None, :] * k[:, None]
+    # closed loop x+ = φx + B K_Q r_{k+1} − B K_S r_{k+2}, output e = C_r x − r_k
+    sys = control.ss(tr.phi, np.hstack([p.B @ tr.KQ, -p.B @ tr.KS, np.zeros((p.n, p.r))]),
+                     p.Cr, np.hstack([np.zeros((p.r, 2 * p.r)), -np.eye(p.r)]), True)
+    U = np.hstack([r[1:K + 2], r[2:K + 3], r[:K + 1]]).T
+    out = control.forced_response(sys, T=np.arange(K + 1), U=U, X0=v.x0)
+    e = np.atleast_2d(out.outputs)
+    tail = e[:, int(0.8 * K):]
+    zero = np.max(np.abs(tail)) <= tol.STEADY_STATE_RTOL * 1e2 * np.linalg.norm(b)
+    assert res.verdict == (CONFIRMED if zero else REFUTED), np.max(np.abs(tail))
+
+
+def test_table1_runs_on_the_paper_model_only():
+    for name in VARIANTS:
+        res = results(name)["table1"]
+        if "paper" in variant(name).references:
+            assert res.verdict in (CONFIRMED, REFUTED)
+            assert res.details["tables"][0]["rows"], "Table I comparison is empty"
+        else:
+            assert res.verdict == NOT_APPLICABLE

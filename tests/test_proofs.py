@@ -1,0 +1,37 @@
+"""The standalone scripts in proofs/ run and print a verdict (in-process, to stay fast)."""
+
+from __future__ import annotations
+
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+
+PROOFS = Path(__file__).resolve().parent.parent / "proofs"
+
+CASES = [
+    ("thm1_stability.py", ["--model", "dc-motor"], "CONFIRMED"),
+    ("thm2_zero_error.py", ["--model", "cartpole-underactuated"], "CONFIRMED"),
+    ("thm2_zero_error.py", ["--model", "washout-zero-at-1"], "REFUTED"),
+    ("thm3_separation.py", ["--model", "dc-motor"], "CONFIRMED"),
+    ("rank_F.py", ["--model", "washout-mimo"], "REFUTED"),
+    ("rank_F.py", ["--model", "quadruple-tank"], "CONFIRMED"),
+    ("extrapolation_17.py", ["--model", "double-integrator"], "Verdict"),
+    ("ramp_error.py", ["--model", "double-integrator"], "REFUTED"),
+    ("eq9_gains.py", ["--model", "dc-motor"], "CONFIRMED"),
+    # the quadrotor has 8 measured outputs but 4 tracked ones: (9) read literally with C gives a (4, 8) K_Q
+    ("eq9_gains.py", ["--model", "quadrotor"], "REFUTED"),
+    ("table1.py", [], "Verdict"),
+]
+
+
+@pytest.mark.parametrize("script,args,expect", CASES, ids=[f"{c[0]}{' ' + ' '.join(c[1]) if c[1] else ''}" for c in CASES])
+def test_proof_script(script, args, expect, capsys, monkeypatch):
+    monkeypatch.setattr(sys, "argv", [script, *args])
+    with pytest.raises(SystemExit) as exc:
+        runpy.run_path(str(PROOFS / script), run_name="__main__")
+    out = capsys.readouterr().out
+    assert exc.value.code in (0, None), out
+    assert expect in out, out
+    assert "Claim:" in out
