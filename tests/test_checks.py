@@ -18,7 +18,7 @@ from lqt_verify.errors import NumericalError
 from lqt_verify.results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from lqt_verify.variants import variant_names
 
-from ._results import results, variant
+from _results import results, variant
 
 VARIANTS = variant_names()
 CHECKS = check_ids()
