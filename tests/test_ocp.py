@@ -1,0 +1,173 @@
+"""CasADi finite-horizon OCP (lqt_verify.ocp) against the recursion (7), and the structure claim of (6)/(7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from lqt_verify import tolerances as tol
+from lqt_verify.errors import InputError, ShapeError, SolverError
+from lqt_verify.finite_horizon import finite_horizon
+from lqt_verify.ocp import (RICCATI_SOLVERS, available_solvers, primal_residual, solve_finite_horizon_ocp,
+                            solver_tolerance, structure_test)
+from lqt_verify.problem import TrackingProblem
+from lqt_verify.references import ramp, sinusoid
+from lqt_verify.results import CONFIRMED, REFUTED
+
+SOLVER_PARAMS = [pytest.param(s, id=f"casadi-{s}") for s in ("osqp", "hpipm", "fatrop", "ipopt", "qpoases")]
+
+
+def _random_problem(n, m, r, seed):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    A *= 1.02 / max(abs(np.linalg.eigvals(A)))  # slightly unstable open loop
+    return TrackingProblem(A=A, B=rng.standard_normal((n, m)), Cr=rng.standard_normal((r, n)), Q1=np.ones(n),
+                           Q2=10 * np.ones(r), R=0.1 * np.ones(m), name=f"random-{n}-{m}-{r}")
+
+
+MODELS = {
+    "square": (_random_problem(3, 2, 2, 1), 40),
+    "over": (_random_problem(3, 1, 2, 2), 40),
+    "under": (_random_problem(4, 3, 1, 3), 40),
+    "10x4": (_random_problem(10, 4, 4, 4), 120),
+}
+
+
+def _data(model):
+    p, N = MODELS[model]
+    ref = sinusoid(N + 1, np.ones(p.r), period=30, r=p.r) + ramp(N + 1, 0.02 * np.ones(p.r), r=p.r)
+    x0 = np.linspace(-1.0, 1.0, p.n)
+    return p, ref, x0
+
+
+def _skip_unavailable(solver):
+    if solver not in available_solvers():
+        pytest.skip(f"CasADi plugin {solver} does not load here")
+
+
+def test_required_solvers_available():
+    avail = available_solvers()
+    assert "osqp" in avail and "ipopt" in avail
+    assert any(s in avail for s in RICCATI_SOLVERS), avail
+
+
+@pytest.mark.parametrize("solver", SOLVER_PARAMS)
+@pytest.mark.parametrize("model", list(MODELS))
+def test_ocp_equals_recursion(solver, model):
+    _skip_unavailable(solver)
+    if solver == "qpoases" and model == "10x4":
+        pytest.skip("qpOASES (active set) takes seconds at this size; covered on the small models")
+    p, ref, x0 = _data(model)
+    sol = solve_finite_horizon_ocp(p, ref, x0, solver=solver)
+    # the solver really ran and reported success by its own flag
+    assert sol.success is True
+    if solver == "osqp":
+        assert sol.return_status == "solved" and sol.iterations is None  # plugin reports iter_count = -1
+    else:
+        assert sol.iterations is not None and sol.iterations > 0
+    fh = finite_horizon(p, ref, x0)
+    rt = solver_tolerance(solver)
+    u_scale = np.max(np.abs(fh.u))
+    assert_allclose(sol.u, fh.u, rtol=rt, atol=rt * u_scale)
+    assert_allclose(sol.x, fh.x, rtol=rt, atol=rt * np.max(np.abs(fh.x)))
+    assert_allclose(sol.cost, fh.cost, rtol=rt)
+    assert sol.primal_residual <= tol.OCP_PRIMAL_RTOL
+    # the solver's objective is the literal cost (3), the recursion's value is (5): they must agree
+    assert_allclose(sol.solver_objective, fh.cost, rtol=rt)
+
+
+def test_primal_residual_detects_a_wrong_trajectory():
+    p, ref, x0 = _data("square")
+    fh = finite_horizon(p, ref, x0)
+    assert primal_residual(p, fh.x, fh.u, x0) <= tol.OCP_PRIMAL_RTOL
+    u = fh.u.copy()
+    u[5] += 1e-3
+    assert primal_residual(p, fh.x, u, x0) > tol.OCP_PRIMAL_RTOL
+
+
+# max_iter that forces a failure: the interior-point solvers (fatrop, ipopt) solve this equality-constrained QP in one
+# Newton step, so only max_iter = 0 stops them; osqp, hpipm and qpoases fail at max_iter = 1
+FORCED = {"osqp": 1, "hpipm": 1, "fatrop": 0, "ipopt": 0, "qpoases": 1}
+
+
+@pytest.mark.parametrize("solver", SOLVER_PARAMS)
+def test_forced_failure_raises_solver_error(solver):
+    _skip_unavailable(solver)
+    p, ref, x0 = _data("square")
+    with pytest.raises(SolverError) as info:
+        solve_finite_horizon_ocp(p, ref, x0, solver=solver, max_iter=FORCED[solver])
+    assert info.value.backend == f"casadi-{solver}"
+    assert info.value.status not in (None, "")
+    assert isinstance(info.value, RuntimeError)
+
+
+def test_inaccurate_osqp_is_rejected():
+    """OSQP at eps 1e-2 without polishing reports 'solved' but its trajectory violates (1) (our residual ~1e-5)."""
+    p, ref, x0 = _data("square")
+    with pytest.raises(SolverError, match="inaccurate") as info:
+        solve_finite_horizon_ocp(p, ref, x0, solver="osqp",
+                                 options={"osqp": {"eps_abs": 1e-2, "eps_rel": 1e-2, "polish": False}})
+    assert info.value.status == "solved"
+
+
+def test_bad_input():
+    p, ref, x0 = _data("square")
+    with pytest.raises(InputError, match="solver"):
+        solve_finite_horizon_ocp(p, ref, x0, solver="cplex")
+    with pytest.raises(ShapeError, match="reference"):
+        solve_finite_horizon_ocp(p, ref[:, :1], x0)
+    with pytest.raises(ShapeError, match="x0"):
+        solve_finite_horizon_ocp(p, ref, x0[:2])
+    rb = ref.copy()
+    rb[2] += 1.0
+    with pytest.raises(InputError, match="k \\+ 2"):
+        structure_test(p, ref, rb, x0, k=0, solver="osqp")
+    with pytest.raises(InputError, match="identical"):
+        structure_test(p, ref, ref, x0, k=0, solver="osqp")
+
+
+def _structure_solver():
+    avail = available_solvers()
+    return next(s for s in ("hpipm", "fatrop", "ipopt", "osqp") if s in avail)
+
+
+@pytest.mark.parametrize("k", [0, 7])
+def test_structure_claim_6_is_refuted(k):
+    """Two references equal up to k + 2 give different optimal u_k: the claim of (6)/(7) fails, and the
+    difference is exactly the term RB_k (SR^a_{k+1} − SR^b_{k+1}) of the recursion (7)."""
+    p, ra, x0 = _data("square")
+    rb = ra.copy()
+    rb[k + 3:] += 1.0
+    solver = _structure_solver()
+    st = structure_test(p, ra, rb, x0, k=k, solver=solver)
+    # formula side, independent of the solver: the feed-forward term of (7) changes
+    fa, fb = finite_horizon(p, ra, x0), finite_horizon(p, rb, x0)
+    ff = fa.v[k] - fb.v[k]
+    assert np.max(np.abs(ff)) > 100 * solver_tolerance(solver) * st.u_scale
+    # the solver's optimum confirms it: the claim is violated beyond the solver tolerance
+    assert st.refuted and st.violation > st.tolerance
+    # and (7) predicts the solver's difference to solver precision
+    assert_allclose(st.du_ocp, st.predicted_du, rtol=st.tolerance, atol=st.tolerance * st.u_scale)
+    assert_allclose(st.du_ocp - st.claim_du, ff, rtol=st.tolerance, atol=st.tolerance * st.u_scale)
+    if k == 0:
+        assert np.all(st.claim_du == 0.0)  # the same x_0: the claim would force u_0^a = u_0^b
+
+
+def test_checks_on_double_integrator():
+    from lqt_verify.checks import run_check
+    from lqt_verify.checks.solvers_casadi import STRUCTURE_HORIZON, pick_reference
+    from lqt_verify.variants import get_variant
+
+    v = get_variant("double-integrator")
+    r1 = run_check("fh_recursion_vs_casadi", v)
+    assert r1.verdict == CONFIRMED, r1.reason
+    assert len(r1.details["tables"][0]["rows"]) >= 3
+    # the structure verdict follows from the recursion's own numbers: Δv_0 ≠ 0 for a change after r_2
+    _, ra = pick_reference(v, STRUCTURE_HORIZON)
+    rb = ra.copy()
+    rb[3:] += max(float(np.max(np.abs(ra))), 1.0)
+    dv0 = finite_horizon(v.problem, ra, v.x0).v[0] - finite_horizon(v.problem, rb, v.x0).v[0]
+    r2 = run_check("fh_structure_6", v)
+    expected = REFUTED if np.max(np.abs(dv0)) > tol.CASADI_HPIPM_RTOL * 1e3 else CONFIRMED
+    assert r2.verdict == expected, r2.reason
