@@ -45,6 +45,32 @@ STEADY_STATE_RTOL = 1e-8
 #: a quantity "at round-off level": ‖value‖ <= ROUNDOFF_RTOL·scale
 ROUNDOFF_RTOL = 1e-10
 
+# --- CasADi finite-horizon OCP (lqt_verify.ocp) vs the recursion (7) ---------------------
+# Relative tolerance per solver of max|Δu| / max|u| and of |ΔJ|/J against the recursion (7).
+# The OCP of (3) is an equality-constrained QP: the interior-point solvers reach it in 1–2
+# Newton steps, so all agree with (7) at round-off (measured max|Δu|/max|u| <= 3e-13 for
+# hpipm/fatrop/ipopt/qpoases on every catalogue model, N <= 150). The tolerances follow the
+# algorithm's guarantee, not the measured values:
+#: OSQP (ADMM, eps 1e-9 + polishing; measured 1.8e-12 on the quadrotor, 7.6e-11 on cartpole)
+CASADI_OSQP_RTOL = 1e-8
+#: HPIPM (Riccati interior point, robust mode, res_g/res_b 1e-12)
+CASADI_HPIPM_RTOL = 1e-9
+#: FATROP (Riccati interior point, tol 1e-12)
+CASADI_FATROP_RTOL = 1e-9
+#: Ipopt (interior point, tol 1e-12)
+CASADI_IPOPT_RTOL = 1e-9
+#: qpOASES (active set, terminationTolerance 1e-12)
+CASADI_QPOASES_RTOL = 1e-9
+#: relative primal residual of x_{k+1} = A x_k + B u_k, x_0 = a accepted from a CasADi solve
+OCP_PRIMAL_RTOL = 1e-10
+#: HPIPM exit tolerances of the inequality residual (res_d) and complementarity (res_m). The CasADi
+#: plugin turns every free variable into a box ±1e8; with res_d_max = 1e-12 HPIPM stalls at status 1
+#: (max. iterations) although the iterate is exact to 1e-14 (measured on a 10-state model). The OCP
+#: has no real inequality, so these only measure the artificial boxes; res_g/res_b stay at 1e-12
+#: (HPIPM stationarity/equality), our primal residual and the comparison with (7) decide acceptance.
+HPIPM_RES_D_MAX = 1e-8
+HPIPM_RES_M_MAX = 1e-4
+
 # --- literal centralized cost (8) and preview optimality (lqt_verify.qp) ------------------
 #: least-squares residual of [q; s] against the row space of [A − I, B], relative to
 #: ‖Q‖(‖x∞‖ + ‖x̃∞‖) + ‖R‖‖u∞‖. A dense lstsq of a well-conditioned (n + m) × n system is
