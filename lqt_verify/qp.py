@@ -36,7 +36,6 @@ the solver's own solve time and the primal residual we compute from the returned
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, field
