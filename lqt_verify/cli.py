@@ -1,26 +1,256 @@
-"""The ``lqt-verify`` command line."""
+"""The ``lqt-verify`` command line.
+
+Sub-commands::
+
+    lqt-verify variants
+    lqt-verify check (--variant NAME | --model FILE) [--json] [--only CHECK_ID ...]
+    lqt-verify report [--all | --variant NAME ... | --model FILE ...] [--out DIR] [--jobs J] [--only ...]
+
+Exit codes: 0 when no check is ``refuted`` or ``error``, 1 when one is, 2 for bad input or usage
+(a one-line message on stderr, no traceback).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import shlex
 import sys
+import time
+from typing import Sequence
+
+from .errors import InputError
+from .results import ERROR, REFUTED
+
+__all__ = ["build_parser", "main", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+
+class _UsageError(Exception):
+    """Raised by the argument parser instead of printing usage and exiting."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # noqa: D401 - argparse API
+        raise _UsageError(f"{self.prog}: {message}")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser of ``lqt-verify``."""
     from . import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="lqt-verify",
-        description="Numerical verification of Bauer, Kulcsár & Bokor's infinite-horizon LQ output tracker.")
+        description="Numerical verification of Bauer, Kulcsár & Bokor's infinite-horizon LQ output tracker: "
+                    "runs checks of the paper's claims on model variants and writes verdicts and reports.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    sub.add_parser("variants", help="list the built-in model variants")
+
+    pc = sub.add_parser("check", help="run the checks on one model and print the verdicts",
+                        description="Run the checks on one model. Exit 0 when no check is refuted or error, "
+                                    "1 when one is, 2 for bad input.")
+    src = pc.add_mutually_exclusive_group(required=True)
+    src.add_argument("--variant", metavar="NAME", help="a built-in variant (see `lqt-verify variants`)")
+    src.add_argument("--model", metavar="FILE", help="a model file (.toml, .npz or .mat)")
+    pc.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    pc.add_argument("--only", nargs="+", metavar="CHECK_ID", help="run only these checks")
+
+    pr = sub.add_parser("report", help="write HTML + JSON reports and index.html",
+                        description="Write one self-contained HTML report and one JSON file per model, and "
+                                    "index.html. Exit codes as for `check`.")
+    what = pr.add_mutually_exclusive_group()
+    what.add_argument("--all", action="store_true", help="every built-in variant (the default)")
+    what.add_argument("--variant", nargs="+", metavar="NAME", help="built-in variants")
+    what.add_argument("--model", nargs="+", metavar="FILE", help="model files (.toml, .npz, .mat)")
+    pr.add_argument("--out", default="reports", metavar="DIR", help="output directory (default: reports/)")
+    pr.add_argument("--jobs", type=int, default=None, metavar="J",
+                    help="parallel worker processes (default: the number of CPUs)")
+    pr.add_argument("--only", nargs="+", metavar="CHECK_ID", help="run only these checks")
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+# ------------------------------------------------------------------------------ helpers
+def _command_line(argv: Sequence[str]) -> str:
+    return "lqt-verify " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _validate_only(only):
+    if only is None:
+        return None
+    from .checks import check_ids
+
+    known = check_ids()
+    unknown = [c for c in only if c not in known]
+    if unknown:
+        raise InputError(f"--only: expected check ids among {known or '(no checks registered)'}, "
+                         f"found {', '.join(unknown)}")
+    return list(only)
+
+
+def _load(args):
+    if getattr(args, "model", None):
+        from .modelfile import load_model
+
+        return load_model(args.model)
+    from .variants import get_variant
+
+    return get_variant(args.variant)
+
+
+def _exit_code(verdicts) -> int:
+    return EXIT_FAILED if any(v in (REFUTED, ERROR) for v in verdicts) else EXIT_OK
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(str(r[i])) for r in [header] + rows) for i in range(len(header))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    lines = [fmt.format(*header), fmt.format(*("-" * w for w in widths))]
+    lines += [fmt.format(*map(str, r)) for r in rows]
+    return "\n".join(line.rstrip() for line in lines)
+
+
+# ----------------------------------------------------------------------------- commands
+def _cmd_variants(args, out) -> int:
+    from .variants import get_variant, variant_names
+
+    names = variant_names()
+    width = max((len(n) for n in names), default=0)
+    for name in names:
+        try:
+            desc = get_variant(name).description
+        except Exception as exc:  # noqa: BLE001 - list it anyway
+            desc = f"(cannot be built: {type(exc).__name__}: {exc})"
+        print(f"{name:<{width}}  {desc}", file=out)
+    return EXIT_OK
+
+
+def _cmd_check(args, out) -> int:
+    from .checks import run_checks
+    from .results import to_jsonable
+
+    only = _validate_only(args.only)
+    variant = _load(args)
+    results = run_checks(variant, only=only)
+    if args.json:
+        from .report import _variant_meta
+
+        payload = {"variant": _variant_meta(variant), "results": [r.as_dict() for r in results]}
+        print(json.dumps(to_jsonable(payload), indent=1, default=str), file=out)
+    else:
+        print(f"{variant.name}: {variant.description}", file=out)
+        if not results:
+            print("(no checks registered)", file=out)
+        else:
+            rows = [[r.id, r.verdict, r.equations, (r.reason or r.claim).replace("\n", " ")[:100]] for r in results]
+            print(_table(rows, ["check", "verdict", "equations", "reason / claim"]), file=out)
+            counts = {}
+            for r in results:
+                counts[r.verdict] = counts.get(r.verdict, 0) + 1
+            print(", ".join(f"{n} {v}" for v, n in counts.items()), file=out)
+    return _exit_code(r.verdict for r in results)
+
+
+class _Progress:
+    """A progress bar on a terminal, plain lines otherwise."""
+
+    def __init__(self, stream, total: int):
+        self.stream = stream
+        self.total = total
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.t0 = time.perf_counter()
+        if self.tty and total:
+            self._bar(0, "")
+
+    def _bar(self, done: int, label: str):
+        width = 30
+        fill = int(width * done / max(self.total, 1))
+        el = time.perf_counter() - self.t0
+        self.stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} {el:5.1f}s {label[:40]:<40}")
+        self.stream.flush()
+
+    def __call__(self, done: int, total: int, summary) -> None:
+        if self.tty:
+            self._bar(done, summary.name)
+            if done == total:
+                self.stream.write("\n")
+        else:
+            state = f"ERROR {summary.error}" if summary.error else ", ".join(
+                f"{n} {v}" for v, n in _count(summary.verdicts.values()).items()) or "no checks"
+            print(f"[{done}/{total}] {summary.name}: {state} ({summary.seconds:.1f} s)", file=self.stream,
+                  flush=True)
+
+
+def _count(verdicts):
+    out = {}
+    for v in verdicts:
+        out[v] = out.get(v, 0) + 1
+    return out
+
+
+def _cmd_report(args, out, argv) -> int:
+    from .report import ModelSpec, generate_reports
+    from .variants import get_variant, variant_names
+
+    only = _validate_only(args.only)
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"--jobs: expected a positive integer, found {args.jobs}")
+    if args.model:
+        from .modelfile import load_model
+
+        # fail fast (exit 2) on a broken file, before starting workers
+        specs = [ModelSpec("model", os.path.abspath(p), name=load_model(p).name) for p in args.model]
+    elif args.variant:
+        known = variant_names()
+        for name in args.variant:
+            if name not in known:
+                get_variant(name)  # raises InputError naming the known variants
+        specs = [ModelSpec("variant", n) for n in args.variant]
+    else:
+        specs = [ModelSpec("variant", n) for n in variant_names()]
+    t0 = time.perf_counter()
+    progress = _Progress(sys.stderr, len(specs))
+    summaries = generate_reports(specs, args.out, only=only, jobs=args.jobs, command=_command_line(argv),
+                                 progress=progress)
+    seconds = time.perf_counter() - t0
+    index = os.path.join(args.out, "index.html")
+    bad = [s.name for s in summaries if s.error]
+    print(f"wrote {len(summaries)} report(s) and {index} in {seconds:.1f} s", file=out)
+    if bad:
+        print(f"models that failed as a whole: {', '.join(bad)}", file=out)
+    verdicts = [v for s in summaries for v in s.verdicts.values()] + [ERROR for _ in bad]
+    return _exit_code(verdicts)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``lqt-verify``; returns the exit code (0, 1 or 2)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    parser.parse_args(argv)
-    parser.print_help()
-    return 0
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return EXIT_USAGE
+        if args.command == "variants":
+            return _cmd_variants(args, sys.stdout)
+        if args.command == "check":
+            return _cmd_check(args, sys.stdout)
+        return _cmd_report(args, sys.stdout, argv)
+    except _UsageError as exc:
+        print(str(exc).splitlines()[0] if str(exc) else "lqt-verify: usage error", file=sys.stderr)
+        return EXIT_USAGE
+    except InputError as exc:  # includes ModelFileError
+        msg = " ".join(str(exc).split())
+        print(f"lqt-verify: error: {msg}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:  # pragma: no cover
+        print("lqt-verify: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,525 @@
+"""User model files: TOML, NumPy ``.npz`` and MATLAB ``.mat`` descriptions of a tracking problem.
+
+A model file describes the plant (1)–(2), the weights of cost (3), an initial state, a reference
+and optionally a state estimator (24); :func:`load_model` turns it into the same
+:class:`~lqt_verify.variants.Variant` the built-in catalogue produces, so every check and the
+report run on it unchanged.
+
+TOML layout (see ``examples/dc_motor.toml``)::
+
+    name = "dc-motor"
+    description = "one line"
+    source = "citation"                # optional
+    dt = 0.01                          # sample time [s]
+    continuous = true                  # A, B continuous: discretized by zero-order hold
+    A = [[0, 1], [0, -10]]
+    B = [[0], [20]]
+    Cr = [[1, 0]]                      # tracked outputs (2)
+    C = [[1, 0]]                       # optional measured outputs (1), needed by [estimator]
+    Q1 = [0, 1]                        # a list means a diagonal, a list of lists a full matrix
+    Q2 = [100]
+    R = [0.01]
+    x0 = [0, 0]
+    horizon = 400                      # optional number of steps K (default 300)
+    r_const = [1.0]                    # optional constant reference r∞ (default: last reference sample)
+    state_labels = ["angle", "speed"]  # optional, also input_labels, output_labels, tags, notes
+
+    [reference]                        # kind + parameters, a list gives one value per tracked output
+    kind = "step"                      # constant | step | ramp | ramp_then_hold | sinusoid
+    value = [1.0]
+    start = 10                         # in samples (time = "seconds" makes times seconds)
+
+    [estimator]                        # optional: Kalman filter from noise covariances ...
+    W = [1e-6, 1e-6]
+    V = [1e-4]
+    # ... or poles = [0.5, 0.6] (complex as "0.5+0.1j"), with optional W/V for simulated noise
+
+``.npz`` and ``.mat`` files hold the same names as arrays (strings and scalars as 0-d or
+1-element arrays); the entries of the tables are flattened as ``reference_kind``,
+``reference_value``, ``estimator_W``, … (a ``.mat`` file may also hold ``reference`` /
+``estimator`` as MATLAB structs). :func:`dump_model` writes a model dictionary in any of the
+three formats.
+
+Every problem with a file raises :class:`~lqt_verify.errors.ModelFileError` whose message names
+the file, the key and what was expected.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import InputError, LQTError, ModelFileError
+from .references import REFERENCE_KINDS, make_reference
+from .variants import Variant
+
+__all__ = ["load_model", "dump_model", "read_model_dict", "variant_from_dict", "MODEL_KEYS", "EXTENSIONS"]
+
+EXTENSIONS = (".toml", ".npz", ".mat")
+
+#: top-level key -> (required, kind) where kind is "str", "bool", "number", "int", "array", "labels", "table"
+MODEL_KEYS: dict[str, tuple[bool, str]] = {
+    "name": (True, "str"),
+    "description": (False, "str"),
+    "source": (False, "str"),
+    "notes": (False, "str"),
+    "dt": (False, "number"),
+    "continuous": (False, "bool"),
+    "A": (True, "array"),
+    "B": (True, "array"),
+    "Cr": (True, "array"),
+    "C": (False, "array"),
+    "Q1": (True, "array"),
+    "Q2": (True, "array"),
+    "R": (True, "array"),
+    "x0": (True, "array"),
+    "r_const": (False, "array"),
+    "horizon": (False, "int"),
+    "state_labels": (False, "labels"),
+    "input_labels": (False, "labels"),
+    "output_labels": (False, "labels"),
+    "tags": (False, "labels"),
+    "reference": (True, "table"),
+    "estimator": (False, "table"),
+}
+
+#: parameters accepted by each reference kind (besides ``kind``, ``name`` and ``time``)
+REFERENCE_PARAMS: dict[str, tuple[str, ...]] = {
+    "constant": ("value",),
+    "step": ("value", "start", "initial"),
+    "ramp": ("slope", "offset", "start"),
+    "ramp_then_hold": ("slope", "hold", "offset", "start"),
+    "sinusoid": ("amplitude", "period", "phase", "offset"),
+}
+ESTIMATOR_KEYS = ("W", "V", "poles")
+DEFAULT_HORIZON = 300
+
+
+# ----------------------------------------------------------------------------- errors
+def _err(path, key: str, msg: str) -> ModelFileError:
+    return ModelFileError(f"{path}: key '{key}': {msg}")
+
+
+def _found(value) -> str:
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape} and dtype {value.dtype}"
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{type(value).__name__} {text}"
+
+
+# ---------------------------------------------------------------------------- readers
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(f"{path}: malformed TOML (expected valid TOML syntax): {exc}") from None
+
+
+def _unwrap(value):
+    """A 0-d or single-element numpy array of str/bool/number → the Python scalar; else unchanged."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "US":
+            if value.size == 1:
+                return str(value.reshape(-1)[0]).strip()
+            return [str(s).strip() for s in value.reshape(-1)]
+        if value.dtype.kind == "O":
+            if value.size == 1:
+                return _unwrap(value.reshape(-1)[0])
+            return [_unwrap(v) for v in value.reshape(-1)]
+        if value.ndim == 0:
+            return value.item()
+    elif isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _group_flat(path: Path, flat: Mapping[str, Any]) -> dict:
+    """Flattened ``reference_<param>`` / ``estimator_<param>`` names → nested tables."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        if key.startswith("__"):  # .mat header entries
+            continue
+        if isinstance(value, Mapping):  # MATLAB struct read with simplify_cells
+            out[key] = {k: _unwrap(v) for k, v in value.items()}
+            continue
+        for table in ("reference", "estimator"):
+            if key.startswith(table + "_"):
+                out.setdefault(table, {})
+                if not isinstance(out[table], dict):
+                    raise _err(path, table, "expected a table, found both a struct and flattened entries")
+                out[table][key[len(table) + 1:]] = _unwrap(value)
+                break
+        else:
+            out[key] = _unwrap(value)
+    return out
+
+
+def _read_npz(path: Path) -> dict:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            flat = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise ModelFileError(f"{path}: expected a NumPy .npz archive, could not read it: {exc}") from None
+    return _group_flat(path, flat)
+
+
+def _read_mat(path: Path) -> dict:
+    import scipy.io
+
+    try:
+        flat = scipy.io.loadmat(path, simplify_cells=True)
+    except (OSError, ValueError, TypeError, NotImplementedError) as exc:
+        raise ModelFileError(f"{path}: expected a MATLAB .mat file (v4–v7.2), could not read it: {exc}") from None
+    return _group_flat(path, flat)
+
+
+def read_model_dict(path) -> dict:
+    """Read a model file into a plain dictionary (nested ``reference`` / ``estimator`` tables), unvalidated.
+
+    Raises
+    ------
+    ModelFileError
+        The file does not exist, has an unknown extension or cannot be parsed.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in EXTENSIONS:
+        raise ModelFileError(f"{path}: expected a model file with extension {', '.join(EXTENSIONS)}, "
+                             f"found {ext or 'no extension'!r}")
+    if not path.is_file():
+        raise ModelFileError(f"{path}: expected an existing model file, found {'a directory' if path.is_dir() else 'no such file'}")
+    reader = {".toml": _read_toml, ".npz": _read_npz, ".mat": _read_mat}[ext]
+    return reader(path)
+
+
+# --------------------------------------------------------------------------- validation
+def _is_number(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
+def _check_kind(path, key: str, value, kind: str):
+    if kind == "str":
+        if not isinstance(value, str):
+            raise _err(path, key, f"expected a string, found {_found(value)}")
+        return value
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value
+        if _is_number(value) and value in (0, 1):  # MATLAB logicals arrive as 0/1
+            return bool(value)
+        raise _err(path, key, f"expected a boolean (true/false), found {_found(value)}")
+    if kind == "number":
+        if not _is_number(value) or not math.isfinite(float(value)):
+            raise _err(path, key, f"expected a finite number, found {_found(value)}")
+        return float(value)
+    if kind == "int":
+        if not _is_number(value) or float(value) != int(value) or int(value) < 1:
+            raise _err(path, key, f"expected a positive integer, found {_found(value)}")
+        return int(value)
+    if kind == "labels":
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, (list, tuple)) or not all(isinstance(s, str) for s in value):
+            raise _err(path, key, f"expected a list of strings, found {_found(value)}")
+        return tuple(value)
+    if kind == "table":
+        if not isinstance(value, Mapping):
+            raise _err(path, key, f"expected a table, found {_found(value)}")
+        return dict(value)
+    if kind == "array":
+        if isinstance(value, (str, bool, Mapping)):
+            raise _err(path, key, f"expected a number, a list of numbers or a list of lists, found {_found(value)}")
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            raise _err(path, key, f"expected a number, a list of numbers or a list of equal-length lists of "
+                                  f"numbers, found {_found(value)}") from None
+        if arr.ndim > 2:
+            raise _err(path, key, f"expected at most 2 dimensions, found shape {arr.shape}")
+        return arr
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _core_key(msg: str, default: str) -> str:
+    """The matrix name a core error message starts with (``"A: expected …"`` → ``"A"``)."""
+    head = msg.split(":", 1)[0].strip()
+    for key in MODEL_KEYS:
+        if head == key or head.startswith(key + " ") or head.startswith("(" + key) or head.startswith(key + "."):
+            return key
+    if head.startswith("(Q^½") or head.startswith("(A, B)"):
+        return {"(A, B)": "B"}.get(head, "Q1/Q2")
+    if head.startswith("(C, A)"):
+        return "C"
+    return default
+
+
+def _wrap_core(path, exc: Exception, default_key: str) -> ModelFileError:
+    msg = str(exc)
+    return _err(path, _core_key(msg, default_key), msg)
+
+
+def _complex_poles(path, value):
+    vals = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    out = []
+    for v in np.asarray(vals, dtype=object).reshape(-1):
+        v = _unwrap(v)
+        try:
+            out.append(complex(v.replace(" ", "")) if isinstance(v, str) else complex(float(v)))
+        except (TypeError, ValueError):
+            raise _err(path, "estimator.poles", f"expected numbers or complex strings like '0.5+0.1j', "
+                                                f"found {_found(v)}") from None
+    return np.array(out)
+
+
+def _reference(path, table: dict, *, K: int, r: int, dt: float | None) -> tuple[str, np.ndarray]:
+    if "kind" not in table:
+        raise _err(path, "reference.kind", f"expected one of {sorted(REFERENCE_KINDS)}, found no such key")
+    kind = table["kind"]
+    if not isinstance(kind, str) or kind not in REFERENCE_PARAMS:
+        raise _err(path, "reference.kind", f"expected one of {sorted(REFERENCE_PARAMS)}, found {_found(kind)}")
+    name = table.get("name", kind)
+    if not isinstance(name, str):
+        raise _err(path, "reference.name", f"expected a string, found {_found(name)}")
+    time = table.get("time", "samples")
+    if time not in ("samples", "seconds"):
+        raise _err(path, "reference.time", f"expected 'samples' or 'seconds', found {_found(time)}")
+    if time == "seconds" and dt is None:
+        raise _err(path, "reference.time", "expected a sample time 'dt' when times are in seconds, found no dt")
+    allowed = REFERENCE_PARAMS[kind]
+    params = {}
+    for key, value in table.items():
+        if key in ("kind", "name", "time"):
+            continue
+        if key not in allowed:
+            raise _err(path, f"reference.{key}", f"expected a parameter of a {kind} reference "
+                                                 f"({', '.join(allowed)}), found unknown key")
+        arr = _check_kind(path, f"reference.{key}", value, "array")
+        if arr.ndim > 1:
+            raise _err(path, f"reference.{key}", f"expected a number or one number per tracked output (r = {r}), "
+                                                 f"found shape {arr.shape}")
+        params[key] = arr
+    if allowed[0] not in params:
+        raise _err(path, f"reference.{allowed[0]}", f"expected the parameter of a {kind} reference, found no such key")
+    if kind == "ramp_then_hold" and "hold" not in params:
+        raise _err(path, "reference.hold", "expected the hold time of a ramp_then_hold reference, found no such key")
+    if time == "seconds" and kind != "constant":
+        params["dt"] = dt
+    try:
+        ref = make_reference(kind, K + 1, r, **params)
+    except InputError as exc:
+        msg = str(exc)
+        head = msg.split(":", 1)[0].strip()
+        key = head if head in allowed else "reference"
+        raise _err(path, f"reference.{key}" if key in allowed else "reference", msg) from None
+    return name, ref
+
+
+def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
+    """Validate a model dictionary (the layout of the TOML file) and build its :class:`Variant`.
+
+    Parameters
+    ----------
+    data : mapping
+        Keys of :data:`MODEL_KEYS`; ``reference`` and ``estimator`` are nested mappings.
+    path : str or Path, optional
+        Named in error messages.
+
+    Raises
+    ------
+    ModelFileError
+        A key is missing, unknown, of the wrong type or shape, or the core rejected the model
+        (the core's message is kept, prefixed by the file and the key).
+    """
+    from .estimation import estimator_from_poles, kalman_estimator
+    from .problem import TrackingProblem
+
+    if not isinstance(data, Mapping):
+        raise ModelFileError(f"{path}: expected a table of model keys at the top level, found {_found(data)}")
+    unknown = [k for k in data if k not in MODEL_KEYS]
+    if unknown:
+        raise _err(path, unknown[0], f"expected one of the model keys {', '.join(MODEL_KEYS)}, found unknown key")
+    vals: dict[str, Any] = {}
+    for key, (required, kind) in MODEL_KEYS.items():
+        if key not in data:
+            if required:
+                raise _err(path, key, f"expected a required {'table' if kind == 'table' else 'entry'}, "
+                                      "found no such key")
+            continue
+        vals[key] = _check_kind(path, key, data[key], kind)
+    continuous = vals.get("continuous", False)
+    dt = vals.get("dt")
+    if dt is not None and dt <= 0:
+        raise _err(path, "dt", f"expected a positive sample time, found {dt!r}")
+    if continuous and dt is None:
+        raise _err(path, "dt", "expected a sample time for the zero-order-hold discretization (continuous = true), "
+                               "found no such key")
+    kw = dict(Q1=vals["Q1"], Q2=vals["Q2"], R=vals["R"], C=vals.get("C"), name=vals["name"],
+              description=vals.get("description", ""), source=vals.get("source", f"model file {path}"),
+              state_labels=vals.get("state_labels"), input_labels=vals.get("input_labels"),
+              output_labels=vals.get("output_labels"))
+    try:
+        if continuous:
+            problem = TrackingProblem.from_continuous(vals["A"], vals["B"], vals["Cr"], dt=dt, **kw)
+        else:
+            problem = TrackingProblem(A=vals["A"], B=vals["B"], Cr=vals["Cr"], dt=dt, **kw)
+    except (LQTError, ValueError) as exc:
+        raise _wrap_core(path, exc, "A") from None
+    x0 = vals["x0"].reshape(-1)
+    if x0.shape != (problem.n,):
+        raise _err(path, "x0", f"expected {problem.n} values (one per state), found shape {vals['x0'].shape}")
+    K = vals.get("horizon", DEFAULT_HORIZON)
+    ref_name, ref = _reference(path, vals["reference"], K=K, r=problem.r, dt=dt)
+    if "r_const" in vals:
+        r_const = vals["r_const"].reshape(-1)
+        if r_const.shape != (problem.r,):
+            raise _err(path, "r_const", f"expected {problem.r} values (one per tracked output), "
+                                        f"found shape {vals['r_const'].shape}")
+    else:
+        r_const = ref[-1].copy()
+    estimator = None
+    if "estimator" in vals:
+        est = vals["estimator"]
+        bad = [k for k in est if k not in ESTIMATOR_KEYS]
+        if bad:
+            raise _err(path, f"estimator.{bad[0]}", f"expected one of {', '.join(ESTIMATOR_KEYS)}, found unknown key")
+        if problem.C is None:
+            raise _err(path, "C", "expected a measured-output matrix C for the [estimator], found no such key")
+        W = None if "W" not in est else _check_kind(path, "estimator.W", est["W"], "array")
+        V = None if "V" not in est else _check_kind(path, "estimator.V", est["V"], "array")
+        try:
+            if "poles" in est:
+                estimator = estimator_from_poles(problem, _complex_poles(path, est["poles"]), W=W, V=V)
+            elif W is not None and V is not None:
+                estimator = kalman_estimator(problem, W, V)
+            else:
+                raise _err(path, "estimator", "expected 'poles', or both noise covariances 'W' and 'V', "
+                                              f"found keys {sorted(est)}")
+        except ModelFileError:
+            raise
+        except (LQTError, ValueError) as exc:
+            head = str(exc).split(":", 1)[0].strip()
+            key = f"estimator.{head}" if head in ESTIMATOR_KEYS else "estimator"
+            raise _err(path, key, str(exc)) from None
+    tags = tuple(vals.get("tags", ())) + ("model-file", problem.case)
+    return Variant(name=vals["name"], description=vals.get("description", ""), source=problem.source,
+                   problem=problem, x0=x0, r_const=r_const, horizon=K, references={ref_name: ref},
+                   estimator=estimator, tags=tags, notes=vals.get("notes", ""))
+
+
+def load_model(path) -> Variant:
+    """Load a user model file (``.toml``, ``.npz`` or ``.mat``) as a :class:`~lqt_verify.variants.Variant`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The model file; the layout is described in the module docstring.
+
+    Returns
+    -------
+    Variant
+        The validated model: problem (1)–(5), initial state, constant reference r∞ for
+        Theorems 1–3, one named reference, and the estimator (24) if the file has one.
+
+    Raises
+    ------
+    ModelFileError
+        Missing or unreadable file, unknown extension, malformed content, or a missing/mistyped/
+        misshapen key; the message names the file, the key and what was expected.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import lqt_verify
+    >>> ex = Path(lqt_verify.__file__).parent.parent / "examples" / "dc_motor.toml"
+    >>> v = load_model(ex) if ex.exists() else None
+    >>> v is None or (v.problem.n, v.problem.m, v.problem.r) == (2, 1, 1)
+    True
+    """
+    path = Path(path)
+    return variant_from_dict(read_model_dict(path), path=path)
+
+
+# ------------------------------------------------------------------------------ writers
+def _toml_value(value) -> str:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        f = float(value)
+        if not math.isfinite(f):
+            return "nan" if math.isnan(f) else ("inf" if f > 0 else "-inf")
+        return repr(f)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+
+
+def _to_toml(data: Mapping[str, Any]) -> str:
+    lines = []
+    tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+    for key, value in data.items():
+        if key not in tables:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for key, table in tables.items():
+        lines.append(f"\n[{key}]")
+        for k, v in table.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def _flatten(data: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    flat = {}
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            for k, v in value.items():
+                flat[f"{key}_{k}"] = np.asarray(v)
+        else:
+            flat[key] = np.asarray(value)
+    return flat
+
+
+def dump_model(data: Mapping[str, Any], path) -> Path:
+    """Write a model dictionary (the TOML layout) to ``path`` as ``.toml``, ``.npz`` or ``.mat``.
+
+    In ``.npz``/``.mat`` the nested tables are flattened to ``reference_<param>`` and
+    ``estimator_<param>``; booleans are stored as 0-d boolean (npz) or 0/1 (mat) arrays.
+    The write is atomic (temporary file in the same directory, then :func:`os.replace`).
+    """
+    import scipy.io
+
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in EXTENSIONS:
+        raise ModelFileError(f"{path}: expected a model file with extension {', '.join(EXTENSIONS)}, found {ext!r}")
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{ext}")
+    try:
+        if ext == ".toml":
+            tmp.write_text(_to_toml(data), encoding="utf-8")
+        elif ext == ".npz":
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **_flatten(data))
+        else:
+            flat = {k: (v.astype(np.uint8) if v.dtype == bool else v) for k, v in _flatten(data).items()}
+            scipy.io.savemat(tmp, flat)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path

@@ -1,0 +1,555 @@
+"""Self-contained HTML reports (one per model), JSON results, and the index page.
+
+:func:`write_report` renders one model: the verdict table of its checks, the model, the gains and
+certificates of :func:`~lqt_verify.design.design` (9)/(14), the eigenvalues (open loop, closed
+loop φ = A − B Kx, estimator (24)), tracking plots of the laws (15) and (17) on every reference of
+the variant, one section per check (measurements against tolerances, reason, the generic
+``details`` tables and plots), and provenance. Next to ``<name>.html`` it writes ``<name>.json``
+with the same check results. :func:`generate_reports` does this for many models (in parallel
+processes) and writes ``index.html``.
+
+The HTML has inline CSS and inline SVG only (no script, no external font, image or link) and is
+rendered by Jinja2 with autoescaping on. Every file is written atomically (temporary file in the
+same directory, then :func:`os.replace`), so a failure never leaves a half-written report.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import re
+import shlex
+import sys
+import tempfile
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from .results import ERROR, VERDICTS, CheckResult, to_jsonable
+
+__all__ = ["ReportSummary", "ModelSpec", "atomic_write_text", "safe_stem", "provenance", "render_report",
+           "write_report", "render_index", "write_index", "build_one", "generate_reports", "SIM_SEED"]
+
+#: seed of :func:`~lqt_verify.simulation.simulate` for the report's tracking plots (estimator noise)
+SIM_SEED = 0
+#: packages whose versions are recorded in the provenance section
+PROVENANCE_PACKAGES = ("lqt_verify", "numpy", "scipy", "control", "casadi", "cvxpy", "clarabel", "jinja2",
+                       "matplotlib")
+_TEMPLATES = Path(__file__).parent / "templates"
+
+
+# ------------------------------------------------------------------------------- helpers
+def atomic_write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically: a temporary file in the same directory, then :func:`os.replace`.
+
+    On any failure the temporary file is removed and an existing ``path`` is left untouched.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def safe_stem(name: str) -> str:
+    """A file-name stem for a model name: letters, digits, ``.``, ``_``, ``-`` only."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).strip("._")
+    return stem[:80] or "model"
+
+
+def _anchor(check_id: str) -> str:
+    return "check-" + re.sub(r"[^A-Za-z0-9_-]+", "-", check_id)
+
+
+def _fmt(value) -> str:
+    """Compact text for a number, bool, None, string or short sequence."""
+    if value is None:
+        return "—"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if v == 0:
+            return "0"
+        if not np.isfinite(v):
+            return str(v)
+        a = abs(v)
+        return f"{v:.4g}" if 1e-3 <= a < 1e5 else f"{v:.3e}"
+    if isinstance(value, (complex, np.complexfloating)):
+        return f"{_fmt(value.real)}{'+' if value.imag >= 0 else '−'}{_fmt(abs(value.imag))}j"
+    if isinstance(value, dict) and set(value) == {"re", "im"}:
+        return _fmt(complex(float(value["re"]), float(value["im"])))
+    if isinstance(value, (list, tuple, np.ndarray)):
+        seq = list(np.asarray(value, dtype=object).reshape(-1)) if isinstance(value, np.ndarray) else list(value)
+        body = ", ".join(_fmt(v) for v in seq[:8])
+        return f"[{body}{', …' if len(seq) > 8 else ''}]"
+    text = str(value)
+    return text if len(text) <= 300 else text[:297] + "…"
+
+
+def _matrix_text(M) -> str:
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    with np.printoptions(precision=5, suppress=False, linewidth=140, threshold=400, floatmode="maxprec"):
+        return np.array2string(M, separator="  ")
+
+
+def _weight_text(W) -> str:
+    W = np.asarray(W, dtype=float)
+    if W.ndim == 2 and np.count_nonzero(W - np.diag(np.diag(W))) == 0:
+        return "diag(" + ", ".join(_fmt(x) for x in np.diag(W)) + ")"
+    return "full matrix (see below)"
+
+
+def _env():
+    import jinja2
+
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), autoescape=True,
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env.filters["fmt"] = _fmt
+    return env
+
+
+def _render_template(name: str, **context) -> str:
+    return _env().get_template(name).render(**context)
+
+
+def _markup(svg: str):
+    from markupsafe import Markup
+
+    return Markup(svg)  # our own matplotlib output (text is XML-escaped by matplotlib)
+
+
+def provenance(*, command: str | None = None) -> dict:
+    """Versions, platform, seed, date and the command line that produced a report."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions = {}
+    for pkg in PROVENANCE_PACKAGES:
+        try:
+            versions[pkg] = version(pkg)
+        except PackageNotFoundError:
+            versions[pkg] = "not installed"
+    return {
+        "versions": versions,
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "seed": SIM_SEED,
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "command": command if command is not None else " ".join(shlex.quote(a) for a in sys.argv),
+    }
+
+
+def _variant_meta(variant) -> dict:
+    p = variant.problem
+    return {"name": variant.name, "description": variant.description, "source": variant.source,
+            "notes": variant.notes, "tags": list(variant.tags), "n": p.n, "m": p.m, "r": p.r, "p": p.p,
+            "case": p.case, "dt": p.dt, "horizon": variant.horizon, "x0": to_jsonable(variant.x0),
+            "r_const": to_jsonable(variant.r_const), "references": list(variant.references),
+            "estimator": None if variant.estimator is None else variant.estimator.kind}
+
+
+def _plot_or_error(fn, *args, **kwargs) -> dict:
+    try:
+        return {"svg": _markup(fn(*args, **kwargs)), "error": None}
+    except Exception as exc:  # noqa: BLE001 - one bad plot must not lose the report
+        import matplotlib.pyplot as plt
+
+        plt.close("all")
+        return {"svg": None, "error": f"{type(exc).__name__}: {exc}"}
+
+
+# ---------------------------------------------------------------------- report context
+_CASE_TEXT = {"square": "r = m: F is square and invertible, K_S = K_Q − F⁻¹ (case 1 of Section IV)",
+              "over": "r > m: more tracked outputs than inputs, least-squares K_S = K_Q − (FᵀF)⁻¹Fᵀ (case 2); "
+                      "a steady-state error (23) is expected",
+              "under": "r < m: fewer tracked outputs than inputs, K_S = K_Q − pinv(F) (case 3)"}
+
+
+def _design_section(variant) -> dict:
+    from . import tolerances as tol
+    from .design import design
+
+    p = variant.problem
+    try:
+        tracker = design(p)
+    except Exception as exc:  # noqa: BLE001 - shown in the report
+        return {"tracker": None, "error": f"{type(exc).__name__}: {exc}", "gains": [], "certificates": []}
+    c = tracker.certificates
+    certs = [
+        ("relative DARE residual (9)", c.dare_residual, "≤", tol.DARE_RESIDUAL_RTOL,
+         c.dare_residual <= tol.DARE_RESIDUAL_RTOL),
+        ("spectral radius ρ(A − B Kx)", c.spectral_radius, "<", 1 - tol.STABILITY_MARGIN,
+         c.spectral_radius < 1 - tol.STABILITY_MARGIN),
+        ("smallest eigenvalue of P", c.min_eig_P, "≥", 0.0, c.min_eig_P >= 0),
+        ("rank F (14)", c.rank_F, "=", c.expected_rank_F, c.rank_F == c.expected_rank_F),
+        ("cond F", c.cond_F, "≤", tol.MAX_CONDITION, c.cond_F <= tol.MAX_CONDITION),
+        ("singular values of F", list(c.singular_values_F), "", None, None),
+        ("φ_c(1) = det(I − A + B Kx) (12)", c.det_I_minus_phi, "≠", 0.0, c.det_I_minus_phi != 0),
+        ("cond(I − A + B Kx)", c.cond_I_minus_phi, "≤", tol.MAX_CONDITION, c.cond_I_minus_phi <= tol.MAX_CONDITION),
+    ]
+    if p.r <= p.m:
+        certs.append(("‖F M − I‖₂ (22)", c.FM_minus_I, "≤", tol.FM_IDENTITY_RTOL, c.FM_minus_I <= tol.FM_IDENTITY_RTOL))
+    else:
+        certs.append(("‖F M − I‖₂ (23: nonzero expected for r > m)", c.FM_minus_I, "", None, None))
+    gains = [(name, _matrix_text(getattr(tracker, attr)), getattr(tracker, attr).shape)
+             for name, attr in (("Kx (9)", "Kx"), ("KQ (9)", "KQ"), ("KS (14)", "KS"), ("M (16)", "M"),
+                                ("F (14)", "F"), ("P (9)", "P"))]
+    return {"tracker": tracker, "error": None, "gains": gains,
+            "certificates": [{"name": n, "value": v, "relation": rel, "tolerance": t, "passed": ok}
+                             for n, v, rel, t, ok in certs]}
+
+
+def _eigen_section(variant, tracker) -> dict:
+    from .plots import eigenvalue_plot
+
+    p = variant.problem
+    groups = {"open loop A": np.linalg.eigvals(p.A)}
+    if tracker is not None:
+        groups["closed loop A − B Kx"] = np.linalg.eigvals(tracker.phi)
+    if variant.estimator is not None:
+        groups["estimator (I − L_o C) A (24)"] = np.linalg.eigvals(variant.estimator.error_matrix(p.A))
+    rows = [{"label": k, "rho": float(np.max(np.abs(v))), "values": sorted(v, key=lambda z: -abs(z))}
+            for k, v in groups.items()]
+    return {"plot": _plot_or_error(eigenvalue_plot, groups, title="Eigenvalues and the unit circle"),
+            "rows": rows}
+
+
+def _tracking_section(variant, tracker) -> list[dict]:
+    from .costs import two_norm_trapezoid
+    from .plots import tracking_plot
+    from .references import constant
+    from .simulation import simulate
+
+    if tracker is None:
+        return []
+    p = variant.problem
+    refs = dict(variant.references) or {"constant r∞": constant(variant.horizon + 1, variant.r_const, r=p.r)}
+    out = []
+    dt = p.dt if p.dt else 1.0
+    for name, ref in refs.items():
+        entry = {"name": name, "plot": None, "error": None, "norms": []}
+        try:
+            trajs = {}
+            for law, label in (("preview", "preview (15)"), ("extrapolation", "extrapolation (17)")):
+                trajs[label] = simulate(p, tracker, ref, variant.x0, law=law, estimator=None, seed=SIM_SEED)
+            entry["plot"] = _plot_or_error(
+                tracking_plot, trajs, title=f"reference “{name}”: preview (solid) vs extrapolation (dashed)",
+                output_labels=p.output_labels, input_labels=p.input_labels,
+                time_label="t [s]" if p.dt else "k [samples]")
+            for label, tr in trajs.items():
+                entry["norms"].append({"law": label,
+                                       "u": list(two_norm_trapezoid(tr.u, dt)),
+                                       "e": list(two_norm_trapezoid(tr.e, dt)),
+                                       "e_final": float(np.max(np.abs(tr.e[-1])))})
+        except Exception as exc:  # noqa: BLE001
+            entry["error"] = f"{type(exc).__name__}: {exc}"
+        out.append(entry)
+    return out
+
+
+def _check_sections(results: Sequence[CheckResult]) -> list[dict]:
+    from .plots import generic_plot
+
+    out = []
+    for res in results:
+        details = res.details if isinstance(res.details, dict) else {"details": res.details}
+        tables = []
+        for tab in details.get("tables", []) or []:
+            try:
+                tables.append({"title": str(tab.get("title", "")), "columns": [str(c) for c in tab.get("columns", [])],
+                               "rows": [list(row) for row in tab.get("rows", [])]})
+            except Exception as exc:  # noqa: BLE001
+                tables.append({"title": "malformed table", "columns": ["error"], "rows": [[str(exc)]]})
+        plots = [dict(title=str(spec.get("title", "")) if isinstance(spec, dict) else "",
+                      **_plot_or_error(generic_plot, spec)) for spec in (details.get("plots", []) or [])]
+        other = {k: v for k, v in details.items() if k not in ("tables", "plots", "traceback")}
+        other_text = ""
+        if other:
+            other_text = json.dumps(to_jsonable(other), indent=1, default=str)
+            if len(other_text) > 4000:
+                other_text = other_text[:4000] + "\n… (truncated; the full data is in the JSON file)"
+        out.append({"res": res, "anchor": _anchor(res.id), "tables": tables, "plots": plots,
+                    "traceback": details.get("traceback"), "other": other_text})
+    return out
+
+
+def _counts(verdicts: Iterable[str]) -> dict[str, int]:
+    verdicts = list(verdicts)
+    return {v: verdicts.count(v) for v in VERDICTS if v in verdicts}
+
+
+def _json_payload(variant_meta: dict, results: Sequence[CheckResult], prov: dict) -> str:
+    payload = {"variant": variant_meta, "results": [r.as_dict() for r in results], "provenance": prov}
+    return json.dumps(to_jsonable(payload), indent=1, default=str, allow_nan=False)
+
+
+def render_report(variant, results: Sequence[CheckResult], *, command: str | None = None,
+                  prov: dict | None = None) -> str:
+    """The HTML report of one model variant (a self-contained page).
+
+    Parameters
+    ----------
+    variant : Variant
+        The model (built-in or from :func:`~lqt_verify.modelfile.load_model`).
+    results : sequence of CheckResult
+        Its check results (any verdicts, including ``error``).
+    command : str, optional
+        The command line recorded in the provenance section (default: ``sys.argv``).
+    """
+    p = variant.problem
+    prov = prov if prov is not None else provenance(command=command)
+    des = _design_section(variant)
+    matrices = [("A", p.A), ("B", p.B), ("Cr", p.Cr)] + ([("C", p.C)] if p.C is not None else []) + \
+        [("Q1", p.Q1), ("Q2", p.Q2), ("R", p.R), ("Q = C̄ᵀQ1C̄ + CrᵀQ2Cr (5)", p.Q), ("C̄ (4)", p.Cbar)]
+    ctx = {
+        "v": variant,
+        "p": p,
+        "case_text": _CASE_TEXT[p.case],
+        "matrices": [(name, _matrix_text(M), np.shape(M)) for name, M in matrices],
+        "weights": [("Q1", _weight_text(p.Q1)), ("Q2", _weight_text(p.Q2)), ("R", _weight_text(p.R))],
+        "design": des,
+        "eig": _eigen_section(variant, des["tracker"]),
+        "tracking": _tracking_section(variant, des["tracker"]),
+        "checks": _check_sections(results),
+        "counts": _counts(r.verdict for r in results),
+        "prov": prov,
+        "estimator": variant.estimator,
+    }
+    return _render_template("report.html", **ctx)
+
+
+# ---------------------------------------------------------------------------- summaries
+@dataclass
+class ReportSummary:
+    """What the index needs to know about one model's report."""
+
+    name: str
+    stem: str
+    description: str = ""
+    case: str = ""
+    verdicts: dict[str, str] = field(default_factory=dict)
+    """check id → verdict"""
+    error: str | None = None
+    """set when building the variant (or its report) failed as a whole"""
+    html: str | None = None
+    json: str | None = None
+    seconds: float = 0.0
+
+    @property
+    def worst(self) -> str:
+        if self.error:
+            return ERROR
+        vs = set(self.verdicts.values())
+        for v in (ERROR, "refuted", "conditional", "confirmed", "not-applicable"):
+            if v in vs:
+                return v
+        return "not-applicable"
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "stem": self.stem, "description": self.description, "case": self.case,
+                "verdicts": dict(self.verdicts), "error": self.error, "html": self.html, "json": self.json,
+                "seconds": self.seconds}
+
+
+def write_report(variant, results: Sequence[CheckResult], out_dir, *, stem: str | None = None,
+                 command: str | None = None) -> ReportSummary:
+    """Render and atomically write ``<stem>.html`` and ``<stem>.json`` into ``out_dir``.
+
+    Both files are rendered completely before either is written, so a rendering failure leaves
+    the previous files untouched.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = stem or safe_stem(variant.name)
+    prov = provenance(command=command)
+    html = render_report(variant, results, prov=prov)
+    js = _json_payload(_variant_meta(variant), results, prov)
+    atomic_write_text(out_dir / f"{stem}.json", js)
+    atomic_write_text(out_dir / f"{stem}.html", html)
+    return ReportSummary(name=variant.name, stem=stem, description=variant.description, case=variant.problem.case,
+                         verdicts={r.id: r.verdict for r in results}, html=f"{stem}.html", json=f"{stem}.json")
+
+
+def render_index(summaries: Sequence[ReportSummary], *, command: str | None = None, seconds: float | None = None,
+                 prov: dict | None = None) -> str:
+    """``index.html``: every model with its verdict badges and a checks × models matrix."""
+    check_order: list[str] = []
+    for s in summaries:
+        for cid in s.verdicts:
+            if cid not in check_order:
+                check_order.append(cid)
+    totals = _counts(v for s in summaries for v in s.verdicts.values())
+    return _render_template("index.html", summaries=list(summaries), checks=check_order, anchor=_anchor,
+                            totals=totals, prov=prov if prov is not None else provenance(command=command),
+                            seconds=seconds, counts=_counts)
+
+
+def write_index(summaries: Sequence[ReportSummary], out_dir, *, command: str | None = None,
+                seconds: float | None = None) -> Path:
+    """Write ``index.html`` (and ``index.json`` with the summaries) atomically into ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    html = render_index(summaries, command=command, seconds=seconds)
+    atomic_write_text(out_dir / "index.json", json.dumps([s.as_dict() for s in summaries], indent=1))
+    return atomic_write_text(out_dir / "index.html", html)
+
+
+# --------------------------------------------------------------------------- many models
+@dataclass(frozen=True)
+class ModelSpec:
+    """A picklable handle on a model: a built-in variant name or a model file path."""
+
+    kind: str
+    """``"variant"`` or ``"model"``"""
+    ref: str
+    name: str | None = None
+    """the model's name when already known (gives the report's file name)"""
+
+    def load(self):
+        if self.kind == "variant":
+            from .variants import get_variant
+
+            return get_variant(self.ref)
+        from .modelfile import load_model
+
+        return load_model(self.ref)
+
+    @property
+    def label(self) -> str:
+        if self.name:
+            return self.name
+        return self.ref if self.kind == "variant" else Path(self.ref).stem
+
+
+def build_one(spec: ModelSpec, out_dir, *, stem: str, only: Sequence[str] | None = None,
+              command: str | None = None, results: Sequence[CheckResult] | None = None) -> ReportSummary:
+    """Load one model, run its checks (or use ``results``), write its report; never raises.
+
+    A failure of the whole variant (it cannot be built, or its report cannot be rendered) gives a
+    summary with ``error`` set and, where possible, a minimal report page showing the error.
+    """
+    t0 = time.perf_counter()
+    name = spec.label
+    try:
+        variant = spec.load()
+        name = variant.name
+        if results is None:
+            from .checks import run_checks
+
+            results = run_checks(variant, only=only)
+        summary = write_report(variant, results, out_dir, stem=stem, command=command)
+    except Exception as exc:  # noqa: BLE001 - shown in the index as an error
+        msg = f"{type(exc).__name__}: {exc}"
+        summary = ReportSummary(name=name, stem=stem, error=msg,
+                                verdicts={r.id: r.verdict for r in (results or [])})
+        try:
+            page = _render_template("error.html", name=name, error=msg, tb=traceback.format_exc(limit=6),
+                                    prov=provenance(command=command))
+            atomic_write_text(Path(out_dir) / f"{stem}.html", page)
+            summary.html = f"{stem}.html"
+        except Exception:  # noqa: BLE001
+            pass
+    summary.seconds = time.perf_counter() - t0
+    return summary
+
+
+def _unique_stems(specs: Sequence[ModelSpec]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for s in specs:
+        stem = safe_stem(s.label)
+        if stem.lower() == "index":
+            stem = "index-model"
+        k = seen.get(stem.lower(), 0)
+        seen[stem.lower()] = k + 1
+        out.append(stem if k == 0 else f"{stem}-{k + 1}")
+    return out
+
+
+def _pool_context():
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    return mp.get_context("fork" if "fork" in methods else "spawn")
+
+
+def generate_reports(specs: Sequence[ModelSpec], out_dir, *, only: Sequence[str] | None = None,
+                     jobs: int | None = None, command: str | None = None,
+                     progress: Callable[[int, int, ReportSummary], None] | None = None) -> list[ReportSummary]:
+    """Write one report per model of ``specs`` and ``index.html`` into ``out_dir``.
+
+    Parameters
+    ----------
+    specs : sequence of ModelSpec
+        The models (built-in variant names or model file paths).
+    out_dir : path
+        Created if needed.
+    only : sequence of str, optional
+        Check ids to run (default: all registered checks).
+    jobs : int, optional
+        Worker processes (default :func:`os.cpu_count`); ``1`` runs in this process.
+    progress : callable, optional
+        ``progress(done, total, summary)`` after each model.
+
+    Returns
+    -------
+    list of ReportSummary
+        In the order of ``specs``.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    stems = _unique_stems(specs)
+    jobs = max(1, int(jobs or os.cpu_count() or 1))
+    total = len(specs)
+    summaries: list[ReportSummary | None] = [None] * total
+    if jobs == 1 or total <= 1:
+        for i, (spec, stem) in enumerate(zip(specs, stems)):
+            summaries[i] = build_one(spec, out_dir, stem=stem, only=only, command=command)
+            if progress:
+                progress(i + 1, total, summaries[i])
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=_pool_context()) as pool:
+            futs = {pool.submit(build_one, spec, out_dir, stem=stem, only=only, command=command): i
+                    for i, (spec, stem) in enumerate(zip(specs, stems))}
+            done = 0
+            for fut in as_completed(futs):
+                i = futs[fut]
+                try:
+                    summaries[i] = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a dead worker process
+                    summaries[i] = ReportSummary(name=specs[i].label, stem=stems[i],
+                                                 error=f"worker failed: {type(exc).__name__}: {exc}")
+                done += 1
+                if progress:
+                    progress(done, total, summaries[i])
+    out = [s for s in summaries if s is not None]
+    write_index(out, out_dir, command=command, seconds=time.perf_counter() - t0)
+    return out

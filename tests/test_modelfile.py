@@ -1,0 +1,166 @@
+"""Model files (lqt_verify.modelfile): the shipped examples, a TOML/.npz/.mat round trip, the bad-file table."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from numpy.testing import assert_allclose
+
+from lqt_verify import tolerances as tol
+from lqt_verify.errors import ModelFileError
+from lqt_verify.modelfile import dump_model, load_model
+from lqt_verify.references import ramp_then_hold
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+#: a 3-state, 2-input, 2-tracked-output discrete model with an estimator, used for round trips
+MODEL = {
+    "name": "roundtrip-3x2",
+    "description": "three states, two inputs",
+    "source": "constructed for test_modelfile",
+    "dt": 0.1,
+    "continuous": False,
+    "A": [[0.9, 0.1, 0.0], [0.0, 0.8, 0.2], [0.05, 0.0, 1.01]],
+    "B": [[0.1, 0.0], [0.0, 0.2], [0.3, 0.1]],
+    "Cr": [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    "C": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    "Q1": [0.0, 2.0, 0.0],
+    "Q2": [[10.0, 1.0], [1.0, 5.0]],
+    "R": [0.5, 0.25],
+    "x0": [0.1, -0.2, 0.3],
+    "horizon": 60,
+    "state_labels": ["a", "b", "c"],
+    "input_labels": ["u1", "u2"],
+    "output_labels": ["y1", "y2"],
+    "reference": {"kind": "ramp_then_hold", "slope": [0.1, -0.05], "hold": [20.0, 30.0], "start": [2.0, 0.0]},
+    "estimator": {"W": [1e-4, 1e-4, 1e-4], "V": [1e-3, 1e-3, 1e-3]},
+}
+
+
+def _write(tmp_path, data, ext) -> Path:
+    return dump_model(data, tmp_path / f"model{ext}")
+
+
+def test_examples_load():
+    dc = load_model(EXAMPLES / "dc_motor.toml")
+    assert (dc.problem.n, dc.problem.m, dc.problem.r, dc.problem.case) == (2, 1, 1, "square")
+    assert dc.estimator is not None and dc.estimator.kind == "kalman"
+    # continuous = true: the file's A, B are discretized by ZOH; compare with the matrix exponential
+    Ac = np.array([[0.0, 1.0], [0.0, -10.0]])
+    Bc = np.array([[0.0], [20.0]])
+    E = sla.expm(np.block([[Ac, Bc], [np.zeros((1, 3))]]) * 0.01)
+    assert_allclose(dc.problem.A, E[:2, :2], rtol=tol.FORMULA_RTOL, atol=tol.FORMULA_RTOL)
+    assert_allclose(dc.problem.B, E[:2, 2:], rtol=tol.FORMULA_RTOL, atol=tol.FORMULA_RTOL)
+    ms = load_model(EXAMPLES / "mass_spring_mimo.toml")
+    assert (ms.problem.n, ms.problem.m, ms.problem.r) == (4, 2, 2)
+    assert ms.estimator.kind == "poles"
+    est_poles = np.sort_complex(np.linalg.eigvals(ms.estimator.error_matrix(ms.problem.A)))
+    assert_allclose(est_poles, np.sort_complex(np.array([0.5, 0.55, 0.6 + 0.1j, 0.6 - 0.1j])),
+                    rtol=1e-8)  # scipy.place_poles accuracy on a well-conditioned 4-state pair
+    (ref,) = ms.references.values()
+    assert ref.shape == (301, 2)
+    # times in seconds: ramp from 1 s to 4 s (p1) and to 6 s (p2) at T = 0.05 s
+    expected = ramp_then_hold(301, [0.5, -0.25], hold=[4.0, 6.0], start=[1.0, 1.0], dt=0.05)
+    assert_allclose(ref, expected, rtol=tol.FORMULA_RTOL)
+
+
+@pytest.mark.parametrize("ext", [".toml", ".npz", ".mat"])
+def test_round_trip(tmp_path, ext):
+    v = load_model(_write(tmp_path, MODEL, ext))
+    p = v.problem
+    for key in ("A", "B", "Cr", "C", "Q2"):
+        assert_allclose(getattr(p, key), np.array(MODEL[key]), rtol=tol.FORMULA_RTOL, err_msg=key)
+    for key in ("Q1", "R"):  # a list means a diagonal
+        assert_allclose(getattr(p, key), np.diag(MODEL[key]), rtol=tol.FORMULA_RTOL, err_msg=key)
+    assert_allclose(v.x0, MODEL["x0"], rtol=tol.FORMULA_RTOL)
+    assert p.dt == MODEL["dt"] and v.name == MODEL["name"] and v.horizon == MODEL["horizon"]
+    assert p.state_labels == tuple(MODEL["state_labels"]) and p.output_labels == ("y1", "y2")
+    (ref,) = v.references.values()
+    expected = ramp_then_hold(61, [0.1, -0.05], hold=[20.0, 30.0], start=[2.0, 0.0])
+    assert_allclose(ref, expected, rtol=tol.FORMULA_RTOL)
+    assert_allclose(v.r_const, expected[-1], rtol=tol.FORMULA_RTOL)
+    assert v.estimator.kind == "kalman"
+    assert v.estimator.spectral_radius(p.A) < 1
+
+
+def test_three_formats_agree(tmp_path):
+    loaded = [load_model(_write(tmp_path, MODEL, ext)) for ext in (".toml", ".npz", ".mat")]
+    ref = loaded[0]
+    for other in loaded[1:]:
+        for key in ("A", "B", "Cr", "C", "Q1", "Q2", "R", "Q"):
+            assert_allclose(getattr(other.problem, key), getattr(ref.problem, key), rtol=tol.FORMULA_RTOL)
+        assert_allclose(other.estimator.L, ref.estimator.L, rtol=tol.FORMULA_RTOL)
+
+
+def _mutated(**changes):
+    data = copy.deepcopy(MODEL)
+    for key, value in changes.items():
+        if value is _DELETE:
+            del data[key]
+        else:
+            data[key] = value
+    return data
+
+
+_DELETE = object()
+
+BAD = [
+    # (id, model dict or raw text, extension, key named in the message, words in the message)
+    ("missing key", _mutated(B=_DELETE), ".toml", "key 'B'", "required"),
+    ("missing key npz", _mutated(A=_DELETE), ".npz", "key 'A'", "required"),
+    ("missing reference", _mutated(reference=_DELETE), ".toml", "key 'reference'", "required"),
+    ("wrong type name", _mutated(name=3), ".toml", "key 'name'", "expected a string"),
+    ("wrong type continuous", _mutated(continuous="yes"), ".toml", "key 'continuous'", "boolean"),
+    ("string in a matrix", _mutated(A=[[0.9, "x", 0.0], [0, 0.8, 0.2], [0, 0, 1]]), ".toml", "key 'A'", "expected"),
+    ("ragged matrix", _mutated(A=[[0.9, 0.1], [0, 0.8, 0.2], [0, 0, 1]]), ".toml", "key 'A'", "expected"),
+    ("wrong shape B", _mutated(B=[[0.1, 0.0], [0.0, 0.2]]), ".toml", "key 'B'", "expected shape"),
+    ("wrong shape x0", _mutated(x0=[0.0, 1.0]), ".toml", "key 'x0'", "expected 3 values"),
+    ("wrong shape R", _mutated(R=[1.0, 2.0, 3.0]), ".mat", "key 'R'", "expected"),
+    ("indefinite R", _mutated(R=[1.0, -1.0]), ".toml", "key 'R'", "positive definite"),
+    ("unknown key", _mutated(Qx=[1.0]), ".toml", "key 'Qx'", "unknown key"),
+    ("unknown reference kind", _mutated(reference={"kind": "chirp", "value": 1.0}), ".toml", "key 'reference.kind'",
+     "expected one of"),
+    ("missing reference parameter", _mutated(reference={"kind": "ramp"}), ".toml", "key 'reference.slope'",
+     "expected"),
+    ("bad reference parameter", _mutated(reference={"kind": "step", "value": 1.0, "slope": 2.0}), ".toml",
+     "key 'reference.slope'", "unknown key"),
+    ("reference per output", _mutated(reference={"kind": "step", "value": [1.0, 2.0, 3.0]}), ".toml",
+     "key 'reference.value'", "expected"),
+    ("continuous without dt", _mutated(continuous=True, dt=_DELETE), ".toml", "key 'dt'", "sample time"),
+    ("bad estimator key", _mutated(estimator={"gain": 1.0}), ".toml", "key 'estimator.gain'", "expected"),
+    ("estimator without C", _mutated(C=_DELETE), ".toml", "key 'C'", "expected"),
+    ("malformed TOML", 'name = "x"\nA = [[1, 2]]\nB = = 3\n', ".toml", "malformed TOML", "line 3"),
+]
+
+
+@pytest.mark.parametrize("case", BAD, ids=[b[0] for b in BAD])
+def test_bad_file(tmp_path, case):
+    _, data, ext, key, words = case
+    if isinstance(data, str):
+        path = tmp_path / f"bad{ext}"
+        path.write_text(data)
+    else:
+        path = _write(tmp_path, data, ext)
+    with pytest.raises(ModelFileError) as info:
+        load_model(path)
+    msg = str(info.value)
+    assert str(path) in msg and key in msg and words in msg, msg
+
+
+def test_unknown_extension_and_missing_file(tmp_path):
+    txt = tmp_path / "model.txt"
+    txt.write_text("A = 1")
+    with pytest.raises(ModelFileError, match=r"model\.txt: expected a model file with extension"):
+        load_model(txt)
+    with pytest.raises(ModelFileError, match=r"nope\.toml: expected an existing model file, found no such file"):
+        load_model(tmp_path / "nope.toml")
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip archive")
+    with pytest.raises(ModelFileError, match=r"garbage\.npz: expected a NumPy \.npz archive"):
+        load_model(garbage)
+    # a ModelFileError is an input error (ValueError), so the CLI maps it to exit code 2
+    assert issubclass(ModelFileError, ValueError)
