@@ -40,6 +40,10 @@ def pick_reference(variant, horizon: int) -> tuple[str, np.ndarray]:
     return "sinusoid (built)", sinusoid(horizon + 1, amp * np.ones(p.r), period=40, r=p.r)
 
 
+#: a verdict needs at least this many solvers that succeeded (each independent of (7) and of each other)
+MIN_AGREEING_SOLVERS = 2
+
+
 def _solvers_for_check() -> list[str]:
     avail = available_solvers()
     riccati = [s for s in RICCATI_SOLVERS if s in avail]
@@ -80,16 +84,21 @@ def fh_recursion_vs_casadi(variant) -> CheckResult:
         "columns": ["solver", "success", "status", "iterations", "time [s]", "max|Δu| rel", "tol",
                     "cost rel diff"],
         "rows": rows}]
-    if failed:
+    n_ok = len(solvers) - len(failed)
+    res.measure("independent solvers that solved the OCP", n_ok, MIN_AGREEING_SOLVERS, ">=",
+                note="a solver failure is not evidence against (7); too few successes leave the check unable to decide")
+    if n_ok < MIN_AGREEING_SOLVERS:
         res.verdict = ERROR
         res.reason = "solver failure: " + "; ".join(failed)
         return res
     ok = all(m.passed for m in res.measurements if m.passed is not None)
     res.verdict = CONFIRMED if ok else REFUTED
     worst = max((m for m in res.measurements if "Δu" in m.name), key=lambda m: m.value / m.tolerance)
-    res.reason = (f"all {len(solvers)} solvers agree with (7); worst {worst.name} = {worst.value:.2e} "
+    res.reason = (f"all {n_ok} solvers that succeeded agree with (7); worst {worst.name} = {worst.value:.2e} "
                   f"(tolerance {worst.tolerance:.0e})" if ok else
                   f"a solver's optimum differs from (7) beyond its tolerance: {worst.name} = {worst.value:.2e}")
+    if failed:
+        res.reason += "; solvers that failed on this model (reported, not counted): " + "; ".join(failed)
     return res
 
 
