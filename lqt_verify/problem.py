@@ -31,7 +31,8 @@ from .errors import (
     UnitCircleUnobservableError,
 )
 
-__all__ = ["TrackingProblem", "pbh_uncontrollable_modes", "pbh_unobservable_modes"]
+__all__ = ["TrackingProblem", "pbh_uncontrollable_modes", "pbh_unobservable_modes", "uncontrollable_eigenvalues",
+           "unobservable_eigenvalues"]
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -60,6 +61,50 @@ def pbh_uncontrollable_modes(A: np.ndarray, B: np.ndarray) -> list[tuple[complex
 def pbh_unobservable_modes(A: np.ndarray, C: np.ndarray) -> list[tuple[complex, float]]:
     """Eigenvalues λ of A for which ``[λI − A; C]`` loses rank (PBH test, dual of the above)."""
     return pbh_uncontrollable_modes(A.T, C.T)
+
+
+def uncontrollable_eigenvalues(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Eigenvalues of A on the complement of the controllable subspace (controllability staircase).
+
+    The controllable subspace is grown as an orthonormal Krylov basis of span{B, AB, …}; a new
+    direction counts when its singular value exceeds ``PBH_RTOL·(‖A‖ + ‖B‖)``. The eigenvalues of
+    :math:`U_\\perp^T A U_\\perp` are the uncontrollable modes.
+
+    This complements :func:`pbh_uncontrollable_modes`: the PBH test evaluates ``[λI − A, B]`` at the
+    *computed* eigenvalues, which for a defective (Jordan) uncontrollable mode are off by ~√eps, so
+    the rank drop can be missed; the staircase does not need accurate eigenvalues.
+    """
+    from scipy.linalg import null_space
+
+    n = A.shape[0]
+    thresh = tol.PBH_RTOL * tol.scale(A, B)
+    U, s, _ = np.linalg.svd(B, full_matrices=False)
+    V = U[:, s > thresh]
+    new = V
+    while 0 < V.shape[1] < n and new.shape[1] > 0:
+        W = A @ new
+        for _ in range(2):  # re-orthogonalize against the basis found so far
+            W = W - V @ (V.T @ W)
+        U, s, _ = np.linalg.svd(W, full_matrices=False)
+        new = U[:, s > thresh]
+        V = np.hstack([V, new])
+    if V.shape[1] >= n:
+        return np.zeros(0, dtype=complex)
+    Uperp = null_space(V.T) if V.shape[1] else np.eye(n)
+    return np.linalg.eigvals(Uperp.T @ A @ Uperp).astype(complex)
+
+
+def unobservable_eigenvalues(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Eigenvalues of A on the unobservable subspace of (C, A) (dual of :func:`uncontrollable_eigenvalues`)."""
+    return uncontrollable_eigenvalues(A.T, C.T)
+
+
+def _merge_modes(pbh: list[complex], staircase: np.ndarray, keep) -> list[complex]:
+    out = [complex(l) for l in pbh if keep(l)]
+    for l in staircase:
+        if keep(l) and all(abs(l - o) > 1e-6 * max(1.0, abs(l)) for o in out):
+            out.append(complex(l))
+    return out
 
 
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
@@ -161,20 +206,26 @@ class TrackingProblem:
         Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
         Q = 0.5 * (Q + Q.T)
 
-        bad = [lam for lam, _ in pbh_uncontrollable_modes(A, B) if abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL]
+        # PBH at the computed eigenvalues, plus the staircase for defective modes PBH can miss
+        outside = lambda lam: abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL  # noqa: E731
+        on_circle = lambda lam: abs(abs(lam) - 1) <= tol.UNIT_CIRCLE_ATOL  # noqa: E731
+        bad = _merge_modes([lam for lam, _ in pbh_uncontrollable_modes(A, B)], uncontrollable_eigenvalues(A, B),
+                           outside)
         if bad:
             raise NotStabilizableError(
                 "(A, B): expected stabilizable, found uncontrollable mode(s) with |λ| >= 1 (PBH test): "
                 + ", ".join(f"{complex(l):.6g}" for l in bad))
         Qh = _sqrt_psd(Q)
-        bad = [lam for lam, _ in pbh_unobservable_modes(A, Qh) if abs(abs(lam) - 1) <= tol.UNIT_CIRCLE_ATOL]
+        bad = _merge_modes([lam for lam, _ in pbh_unobservable_modes(A, Qh)], unobservable_eigenvalues(A, Qh),
+                           on_circle)
         if bad:
             raise UnitCircleUnobservableError(
                 "(Q^½, A): expected no unobservable mode on the unit circle (Section III), found "
                 + ", ".join(f"{complex(l):.6g}" for l in bad)
                 + "; Q = C̄ᵀQ1C̄ + CrᵀQ2Cr does not see it, so the DARE has no stabilizing solution")
         if C is not None:
-            bad = [lam for lam, _ in pbh_unobservable_modes(A, C) if abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL]
+            bad = _merge_modes([lam for lam, _ in pbh_unobservable_modes(A, C)], unobservable_eigenvalues(A, C),
+                               outside)
             if bad:
                 raise NotDetectableError(
                     "(C, A): expected detectable, found unobservable mode(s) with |λ| >= 1 (PBH test): "

@@ -75,6 +75,27 @@ def test_bad_problem_input(changes, exc, pattern):
     assert not isinstance(info.value, RuntimeError)
 
 
+def test_defective_uncontrollable_mode_is_rejected():
+    """A Jordan block at λ = 1.1 whose second state is unreachable, in random coordinates.
+
+    The computed eigenvalues of the block are off by ~√eps, so the PBH test at those values can
+    miss the rank drop (it did on ~30 % of these draws before the controllability staircase was
+    added); the Kalman controllability matrix's relative σ_min (computed here) confirms the mode
+    is uncontrollable.
+    """
+    rng = np.random.default_rng(0)
+    J = np.array([[1.1, 1.0, 0.0], [0.0, 1.1, 0.0], [0.0, 0.0, 0.5]])
+    for _ in range(20):
+        T = rng.standard_normal((3, 3))
+        A = T @ J @ np.linalg.inv(T)
+        B = T @ np.array([[1.0], [0.0], [1.0]])
+        ctrb = np.hstack([B, A @ B, A @ A @ B])
+        s = np.linalg.svd(ctrb, compute_uv=False)
+        assert s[-1] <= 1e-12 * s[0]
+        with pytest.raises(E.NotStabilizableError, match=r"uncontrollable mode\(s\) with \|λ\| >= 1.*1\.1"):
+            TrackingProblem(A=A, B=B, Cr=[[1.0, 0.0, 0.0]], Q1=np.ones(3), Q2=[1.0], R=[1.0])
+
+
 def test_symmetry_test_is_relative():
     """A tiny asymmetry relative to ‖Q1‖ is accepted (and symmetrized); the same absolute asymmetry on a
     small matrix is rejected — the test scales like scipy's."""
