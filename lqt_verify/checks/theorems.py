@@ -112,26 +112,45 @@ def thm1_stability(variant):
 @check("phi_nilpotent", claim="Proof of Theorem 1: φ = A − B·Kx 'is a nilpotent matrix' (φ^k = 0 for some k).",
        equations="(19)–(20)")
 def phi_nilpotent(variant):
+    """Nilpotent ⇔ every eigenvalue is 0. An eigenvalue λ with condition number κ (1/|yᴴx| for unit left/right
+    eigenvectors) moves by at most ≈ κ·‖E‖ under the rounding perturbation E (‖E‖ ≲ n·eps·‖φ‖), so
+    |λ| > κ·n·eps·‖φ‖ certifies a nonzero eigenvalue of φ itself. Conversely φ^n = 0 to round-off
+    (relative to ‖φ‖^n, the error bound of the matrix power) is the evidence for nilpotency."""
+    import scipy.linalg as sla
+
     res = new_result("phi_nilpotent")
     try:
         d = partial_design(variant.problem)
     except NumericalError as exc:
         res.reason = f"{type(exc).__name__}: {exc}"
         return res
-    n = variant.problem.n  # φ exists whenever the DARE does; F is not needed here
-    phin = np.linalg.matrix_power(d.phi, n)
+    n = variant.problem.n
+    phi = d.phi
+    nphi = float(np.linalg.norm(phi, 2))
+    w, vl, vr = sla.eig(phi, left=True, right=True)
+    i = int(np.argmax(np.abs(w)))
+    yx = abs(np.vdot(vl[:, i], vr[:, i])) / (np.linalg.norm(vl[:, i]) * np.linalg.norm(vr[:, i]))
+    kappa = 1.0 / yx if yx > 0 else np.inf
+    bound = kappa * n * tol.EPS * nphi
+    lam = float(np.abs(w[i]))
+    res.measure("|λ_max(φ)| (largest eigenvalue modulus)", lam, bound, "<=",
+                note=f"a nilpotent φ has only zero eigenvalues; perturbation bound κ·n·eps·‖φ‖ with κ = {kappa:.3g}")
+    phin = np.linalg.matrix_power(phi, n)
     nrm = float(np.linalg.norm(phin, 2))
-    sc = max(float(np.linalg.norm(d.phi, 2)), 1.0) ** n
-    rho = float(np.max(np.abs(np.linalg.eigvals(d.phi))))
-    res.measure("‖φ^n‖₂ / max(‖φ‖₂, 1)^n", nrm / sc, tol.ROUNDOFF_RTOL * n,
-                note="a nilpotent n×n matrix has φ^n = 0 exactly")
-    res.measure("ρ(φ)", rho, relation="info", note="nilpotent ⇔ all eigenvalues are 0")
-    if nrm / sc <= tol.ROUNDOFF_RTOL * n:
+    res.measure("‖φ^n‖₂", nrm, tol.ROUNDOFF_RTOL * n * max(nphi, 1.0) ** n, "<=",
+                note="a nilpotent n×n matrix has φ^n = 0; tolerance = round-off bound of the matrix power")
+    certified_nonzero = lam > bound
+    if not certified_nonzero and nrm <= tol.ROUNDOFF_RTOL * n * max(nphi, 1.0) ** n:
         res.verdict = CONFIRMED
-    else:
+        res.reason = "φ is nilpotent to working precision (a deadbeat closed loop)"
+    elif certified_nonzero:
         res.verdict = REFUTED
-        res.reason = (f"φ is not nilpotent: ‖φ^n‖ = {nrm:.3g} ≠ 0 (ρ(φ) = {rho:.4g} > 0). The proof needs only "
-                      "ρ(φ) < 1 (φ^k → 0 as k → ∞), which does hold; 'nilpotent' is a misnomer for 'convergent'.")
+        res.reason = (f"φ is not nilpotent: it has the eigenvalue |λ| = {lam:.4g} (certified: > {bound:.2g}) and "
+                      f"‖φ^n‖ = {nrm:.3g}. The proof needs only ρ(φ) < 1 (φ^k → 0 as k → ∞), which holds; "
+                      "'nilpotent' is a misnomer for 'convergent'.")
+    else:
+        res.verdict = ERROR
+        res.reason = "nilpotency undecidable in floating point: no certified nonzero eigenvalue, φ^n not at round-off"
     return res
 
 
