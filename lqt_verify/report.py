@@ -135,8 +135,8 @@ def _env():
     return env
 
 
-def _render_template(name: str, **context) -> str:
-    return _env().get_template(name).render(**context)
+def _render_template(template: str, **context) -> str:
+    return _env().get_template(template).render(**context)
 
 
 def _markup(svg: str):
@@ -536,7 +536,16 @@ def generate_reports(specs: Sequence[ModelSpec], out_dir, *, only: Sequence[str]
             if progress:
                 progress(i + 1, total, summaries[i])
     else:
-        with ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=_pool_context()) as pool:
+        ctx = _pool_context()
+        if ctx.get_start_method() == "fork":
+            # import the heavy modules once here so that every forked worker inherits them
+            from .checks import check_ids
+            from .plots import _plt
+
+            _plt()
+            check_ids()
+            _env()
+        with ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=ctx) as pool:
             futs = {pool.submit(build_one, spec, out_dir, stem=stem, only=only, command=command): i
                     for i, (spec, stem) in enumerate(zip(specs, stems))}
             done = 0

@@ -1,0 +1,159 @@
+"""The lqt-verify command line: every sub-command and the exit codes 0 (all good), 1 (refuted/error), 2 (bad input).
+
+The checks used here are *CLI fixtures* registered for the duration of a test: ``cli.dare`` is a
+real certificate (the DARE residual of design(problem) against its tolerance), ``cli.refuted``
+always reports ``refuted`` and ``cli.raises`` raises, so that the exit-code mapping is tested
+independently of which paper checks exist and what they conclude.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import lqt_verify
+from lqt_verify import cli
+from lqt_verify import tolerances as tol
+from lqt_verify.checks import CHECKS
+from lqt_verify.design import design
+from lqt_verify.results import CONFIRMED, REFUTED, CheckResult
+from lqt_verify.variants import variant_names
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _dare(variant):
+    res = CheckResult("cli.dare", "P solves the DARE (9)", "(9)", CONFIRMED)
+    m = res.measure("relative DARE residual", design(variant.problem).certificates.dare_residual,
+                    tol.DARE_RESIDUAL_RTOL)
+    res.verdict = CONFIRMED if m.passed else REFUTED
+    return res
+
+
+def _refuted(variant):
+    return CheckResult("cli.refuted", "fixture: always refuted", "(0)", REFUTED, reason="fixture")
+
+
+def _raises(variant):
+    raise RuntimeError("fixture check failed on purpose")
+
+
+@pytest.fixture
+def fixture_checks(monkeypatch):
+    from lqt_verify.checks import check_ids
+
+    check_ids()  # load the real registry first, then add the fixtures
+    monkeypatch.setitem(CHECKS, "cli.dare", (_dare, "P solves the DARE (9)", "(9)"))
+    monkeypatch.setitem(CHECKS, "cli.refuted", (_refuted, "fixture: always refuted", "(0)"))
+    monkeypatch.setitem(CHECKS, "cli.raises", (_raises, "fixture: raises", "(0)"))
+
+
+def _run(capsys, *argv):
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_line_error(err: str):
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_version_subprocess():
+    exe = Path(sys.executable).parent / "lqt-verify"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lqt_verify.cli"]
+    out = subprocess.run(cmd + ["--version"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0
+    assert out.stdout.strip() == f"lqt-verify {lqt_verify.__version__}"
+
+
+def test_help_and_version_in_process(capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    for sub in ("variants", "check", "report"):
+        assert sub in out
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0 and lqt_verify.__version__ in capsys.readouterr().out
+
+
+def test_variants(capsys):
+    code, out, _ = _run(capsys, "variants")
+    assert code == 0
+    lines = out.strip().splitlines()
+    assert [line.split()[0] for line in lines] == variant_names()
+
+
+def test_check_exit_codes(capsys, fixture_checks):
+    code, out, _ = _run(capsys, "check", "--variant", "double-integrator", "--only", "cli.dare")
+    assert code == 0 and "cli.dare" in out and "confirmed" in out
+    code, out, _ = _run(capsys, "check", "--variant", "double-integrator", "--only", "cli.dare", "cli.refuted")
+    assert code == 1 and "refuted" in out
+    code, out, _ = _run(capsys, "check", "--variant", "double-integrator", "--only", "cli.raises")
+    assert code == 1 and "error" in out and "fixture check failed on purpose" in out
+
+
+def test_check_json_and_model(capsys, fixture_checks):
+    code, out, _ = _run(capsys, "check", "--model", str(EXAMPLES / "dc_motor.toml"), "--json",
+                        "--only", "cli.dare", "cli.refuted")
+    assert code == 1
+    payload = json.loads(out)
+    assert payload["variant"]["name"] == "dc-motor"
+    assert [(r["id"], r["verdict"]) for r in payload["results"]] == [("cli.dare", "confirmed"),
+                                                                     ("cli.refuted", "refuted")]
+    dare = payload["results"][0]["measurements"][0]
+    assert dare["passed"] is True and dare["tolerance"] == tol.DARE_RESIDUAL_RTOL
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["check", "--variant", "no-such-variant"], "no-such-variant"),
+    (["check"], "--variant"),
+    (["check", "--variant", "double-integrator", "--model", "x.toml"], "not allowed"),
+    (["check", "--variant", "double-integrator", "--only", "no.such.check"], "no.such.check"),
+    (["check", "--model", "missing-file.toml"], "missing-file.toml"),
+    (["report", "--variant", "no-such-variant"], "no-such-variant"),
+    (["report", "--jobs", "0", "--variant", "double-integrator"], "--jobs"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_usage_errors_exit_2(capsys, argv, words):
+    code, _, err = _run(capsys, *argv)
+    assert code == 2
+    assert words in _one_line_error(err)
+
+
+def test_bad_model_file_exit_2(capsys, tmp_path):
+    bad = tmp_path / "broken.toml"
+    bad.write_text((EXAMPLES / "dc_motor.toml").read_text().replace("Cr = [[1.0, 0.0]]", "Cr = [[1.0, 0.0, 0.0]]"))
+    for argv in (["check", "--model", str(bad)], ["report", "--model", str(bad), "--out", str(tmp_path / "r")]):
+        code, _, err = _run(capsys, *argv)
+        assert code == 2
+        line = _one_line_error(err)
+        assert str(bad) in line and "key 'Cr'" in line and "expected shape" in line
+    assert not (tmp_path / "r").exists()  # nothing is written for a bad input
+
+
+def test_report_subcommand(capsys, tmp_path, fixture_checks):
+    out_dir = tmp_path / "reports"
+    code, out, err = _run(capsys, "report", "--model", str(EXAMPLES / "dc_motor.toml"),
+                          str(EXAMPLES / "mass_spring_mimo.toml"), "--out", str(out_dir), "--only", "cli.dare",
+                          "--jobs", "2")
+    assert code == 0, err
+    for stem in ("dc-motor", "mass-spring-mimo"):
+        assert (out_dir / f"{stem}.html").is_file() and (out_dir / f"{stem}.json").is_file()
+    assert (out_dir / "index.html").is_file()
+    assert "wrote 2 report(s)" in out and " s" in out
+    # not a terminal: plain progress lines on stderr
+    assert "[1/2]" in err and "[2/2]" in err
+    code, out, _ = _run(capsys, "report", "--variant", "double-integrator", "--out", str(out_dir), "--only",
+                        "cli.dare", "cli.raises", "--jobs", "1")
+    assert code == 1
+    data = json.loads((out_dir / "double-integrator.json").read_text())
+    assert [r["verdict"] for r in data["results"]] == ["confirmed", "error"]

@@ -1,0 +1,237 @@
+"""HTML/JSON reports: structure, self-containment, escaping, plots, JSON = table, atomic writes, error paths.
+
+One report generation is shared by the module (two models: the built-in double integrator and a
+model file whose name is ``<script>alert(1)</script>``). The check results are constructed here
+(one per verdict, with the generic ``details`` tables/plots), so the rendering is tested
+independently of which paper checks exist; one of them carries a real certificate.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqt_verify import report
+from lqt_verify import tolerances as tol
+from lqt_verify.design import design
+from lqt_verify.modelfile import dump_model, load_model
+from lqt_verify.report import ModelSpec, build_one, generate_reports, write_index, write_report
+from lqt_verify.results import CheckResult, to_jsonable
+from lqt_verify.variants import get_variant
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EVIL = "<script>alert(1)</script>"
+
+
+def _results(variant) -> list[CheckResult]:
+    ok = CheckResult("t.dare", "P solves the DARE (9)", "(9)", "confirmed")
+    m = ok.measure("relative DARE residual", design(variant.problem).certificates.dare_residual,
+                   tol.DARE_RESIDUAL_RTOL)
+    ok.verdict = "confirmed" if m.passed else "refuted"
+    k = np.arange(1, 41)
+    ref = CheckResult("t.refuted", "a claim that fails", "(8)", "refuted", reason="J_c(N) grows linearly",
+                      details={"tables": [{"title": "J_c(N) ladder", "columns": ["N", "J_c"],
+                                           "rows": [[int(n), float(n) * 0.5] for n in (10, 20, 40)]}],
+                               "plots": [{"title": "|Δu| vs k", "kind": "semilogy", "x": k.tolist(),
+                                          "series": {"|Δu_k|": np.exp(-0.5 * k).tolist()}, "xlabel": "k",
+                                          "ylabel": "|Δu|"}]})
+    ref.measure("J_c(40) − J_c(20)", 10.0, 1e-6)
+    cond = CheckResult("t.cond", "holds under a condition", "(14)", "conditional", reason="needs r ≤ m")
+    na = CheckResult("t.na", "not applicable here", "(24)", "not-applicable", reason="no estimator")
+    err = CheckResult("t.error", "a check that crashed", "(7)", "error", reason="RuntimeError: boom",
+                      details={"traceback": "Traceback (most recent call last):\n  ...\nRuntimeError: boom"})
+    return [ok, ref, cond, na, err]
+
+
+class _Collector(HTMLParser):
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.tags: list[tuple[str, dict]] = []
+        self.ids: set[str] = set()
+        self.stack: list[str] = []
+        self.text_in: dict[str, list[str]] = {}
+        self.verdict_rows: list[dict] = []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.append((tag, a))
+        if "id" in a:
+            self.ids.add(a["id"])
+        if tag == "tr" and "verdict-row" in (a.get("class") or ""):
+            self.verdict_rows.append(a)
+        self.stack.append(tag)
+
+    def handle_endtag(self, tag):
+        while self.stack and self.stack.pop() != tag:
+            pass
+
+    def handle_data(self, data):
+        if self.stack:
+            self.text_in.setdefault(self.stack[-1], []).append(data)
+
+
+def _parse(path) -> _Collector:
+    c = _Collector()
+    c.feed(Path(path).read_text(encoding="utf-8"))
+    return c
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    models = tmp_path_factory.mktemp("models")
+    text = (EXAMPLES / "dc_motor.toml").read_text().replace('name = "dc-motor"', f'name = "{EVIL}"')
+    evil_path = models / "evil.toml"
+    evil_path.write_text(text)
+    evil = load_model(evil_path)
+    di = get_variant("double-integrator")
+    res = {"di": _results(di), "evil": _results(evil)}
+    s1 = write_report(di, res["di"], out, command="pytest test_report")
+    s2 = write_report(evil, res["evil"], out, command="pytest test_report")
+    write_index([s1, s2], out, command="pytest test_report")
+    return {"out": out, "summaries": [s1, s2], "results": res, "evil": evil, "evil_path": evil_path}
+
+
+def test_verdict_table_has_a_row_per_check(generated):
+    for s, key in zip(generated["summaries"], ("di", "evil")):
+        page = _parse(generated["out"] / s.html)
+        results = generated["results"][key]
+        assert [r["data-check"] for r in page.verdict_rows] == [r.id for r in results]
+        assert [r["data-verdict"] for r in page.verdict_rows] == [r.verdict for r in results]
+        # each check links to its own section, which exists
+        links = [a["href"] for t, a in page.tags if t == "a" and a.get("href", "").startswith("#check-")]
+        for r in results:
+            anchor = report._anchor(r.id)
+            assert f"#{anchor}" in links and anchor in page.ids
+
+
+def test_self_contained(generated):
+    for path in generated["out"].glob("*.html"):
+        page = _parse(path)
+        names = [t for t, _ in page.tags]
+        assert "script" not in names, path
+        assert "link" not in names and "iframe" not in names and "object" not in names, path
+        for tag, attrs in page.tags:
+            for key in ("src", "href", "xlink:href", "data", "poster", "srcset"):
+                val = attrs.get(key)
+                if val is None:
+                    continue
+                assert not re.match(r"^\s*([a-z][a-z0-9+.-]*:|//)", val, re.I), (path, tag, key, val)
+            if tag == "img":
+                assert attrs.get("src", "").startswith("data:"), (path, attrs)
+        text = path.read_text(encoding="utf-8")
+        assert "@import" not in text and "url(http" not in text and "@font-face" not in text
+
+
+def test_injected_name_is_escaped(generated):
+    s = generated["summaries"][1]
+    assert s.name == EVIL and "<" not in s.html and "/" not in s.html
+    raw = (generated["out"] / s.html).read_text(encoding="utf-8")
+    assert EVIL not in raw
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in raw
+    page = _parse(generated["out"] / s.html)
+    assert EVIL in "".join(page.text_in.get("h1", []))
+    index_raw = (generated["out"] / "index.html").read_text(encoding="utf-8")
+    assert EVIL not in index_raw and "&lt;script&gt;" in index_raw
+
+
+def test_svg_plots_present(generated):
+    raw = (generated["out"] / generated["summaries"][0].html).read_text(encoding="utf-8")
+    svgs = re.findall(r"<svg\b", raw)
+    # eigenvalues + one tracking figure per reference (double integrator: step, ramp) + the check's plot
+    n_refs = len(get_variant("double-integrator").references)
+    assert len(svgs) == 1 + n_refs + 1
+    assert "<?xml" not in raw and "<!DOCTYPE svg" not in raw
+    # the check's generic table made it in
+    assert "J_c(N) ladder" in raw
+
+
+def test_json_equals_results_shown(generated):
+    for s, key in zip(generated["summaries"], ("di", "evil")):
+        data = json.loads((generated["out"] / s.json).read_text(encoding="utf-8"))
+        expected = json.loads(json.dumps(to_jsonable([r.as_dict() for r in generated["results"][key]])))
+        assert data["results"] == expected
+        page = _parse(generated["out"] / s.html)
+        assert [(r["data-check"], r["data-verdict"]) for r in page.verdict_rows] == \
+            [(r["id"], r["verdict"]) for r in data["results"]]
+        assert data["variant"]["name"] == s.name
+        assert set(data["provenance"]["versions"]) >= {"numpy", "scipy", "control", "casadi", "cvxpy", "clarabel"}
+
+
+def test_error_check_is_shown(generated):
+    raw = (generated["out"] / generated["summaries"][0].html).read_text(encoding="utf-8")
+    assert 'id="check-t-error"' in raw and "RuntimeError: boom" in raw and "badge v-error" in raw
+
+
+def test_index_matrix(generated):
+    page = _parse(generated["out"] / "index.html")
+    hrefs = [a.get("href", "") for t, a in page.tags if t == "a"]
+    for s in generated["summaries"]:
+        assert s.html in hrefs
+        for r in generated["results"]["di"]:
+            assert f"{s.html}#{report._anchor(r.id)}" in hrefs
+    assert {a["data-model"] for t, a in page.tags if t == "tr" and "data-model" in a} == \
+        {s.name for s in generated["summaries"]}
+
+
+def _leftovers(directory: Path) -> list[Path]:
+    return [p for p in directory.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
+
+
+def test_atomic_write_render_failure(tmp_path, monkeypatch):
+    v = get_variant("double-integrator")
+    html = tmp_path / "double-integrator.html"
+    js = tmp_path / "double-integrator.json"
+    old = "<!DOCTYPE html><p>the previous report</p>"
+    html.write_text(old, encoding="utf-8")
+    js.write_text("[]", encoding="utf-8")
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("render failed mid-way")
+
+    monkeypatch.setattr(report, "_render_template", boom)
+    with pytest.raises(RuntimeError, match="render failed"):
+        write_report(v, _results(v), tmp_path)
+    assert html.read_text(encoding="utf-8") == old
+    assert js.read_text(encoding="utf-8") == "[]"  # the JSON is not updated without its HTML either
+    assert _leftovers(tmp_path) == []
+
+
+def test_atomic_write_rename_failure(tmp_path, monkeypatch):
+    target = tmp_path / "x.html"
+    target.write_text("old content")
+
+    def fail(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(report.os, "replace", fail)
+    with pytest.raises(OSError, match="disk full"):
+        report.atomic_write_text(target, "new content " * 1000)
+    assert target.read_text() == "old content"
+    assert _leftovers(tmp_path) == []
+
+
+def test_failing_variant_is_an_error_in_the_index(tmp_path):
+    bad = tmp_path / "bad.toml"
+    dump_model({"name": "broken"}, bad)
+    specs = [ModelSpec("variant", "double-integrator"), ModelSpec("model", str(bad)),
+             ModelSpec("variant", "no-such-variant")]
+    sums = generate_reports(specs, tmp_path / "out", only=[], jobs=1, command="pytest")
+    assert sums[0].error is None
+    assert sums[1].error and "key 'A'" in sums[1].error
+    assert sums[2].error and "no-such-variant" in sums[2].error
+    index = (tmp_path / "out" / "index.html").read_text(encoding="utf-8")
+    assert index.count("badge v-error") >= 2
+    # the failing models still get a page that says so
+    assert "could not be built" in (tmp_path / "out" / sums[1].html).read_text(encoding="utf-8")
+
+
+def test_build_one_never_raises(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "render_report", lambda *a, **k: 1 / 0)
+    s = build_one(ModelSpec("variant", "double-integrator"), tmp_path, stem="di", results=[])
+    assert s.error.startswith("ZeroDivisionError")
