@@ -158,14 +158,37 @@ def reference_gain_paper_form(problem: TrackingProblem, P) -> np.ndarray:
     return Rinv @ B.T @ np.linalg.inv(np.eye(n) + P @ B @ Rinv @ B.T) @ problem.Q @ problem.Cr_pinv
 
 
+def equilibrated_condition(M) -> float:
+    """2-norm condition number of :math:`D_r M D_c` after one row and one column equilibration.
+
+    A badly *scaled* matrix (entries of very different size, e.g. DAREX example #12 with 1e6) has a huge
+    condition number although a pivoted solve with it is accurate; equilibration removes the scaling,
+    so what remains measures closeness to singularity (row/column-scaling invariant, like Skeel's
+    condition number).
+    """
+    M = np.asarray(M, dtype=float)
+    rows = np.linalg.norm(M, axis=1)
+    if np.any(rows == 0):
+        return float("inf")
+    Mr = M / rows[:, None]
+    cols = np.linalg.norm(Mr, axis=0)
+    if np.any(cols == 0):
+        return float("inf")
+    return float(np.linalg.cond(Mr / cols[None, :]))
+
+
 def _closed_loop_at_one(problem: TrackingProblem, Kx) -> np.ndarray:
-    """:math:`I - \\varphi = I - A + B K_x`, checked non-singular as required by (12)."""
+    """:math:`I - \\varphi = I - A + B K_x`, checked non-singular as required by (12).
+
+    The test uses :func:`equilibrated_condition`, so that a merely badly scaled I − φ is accepted and a
+    near-singular one (condition above :data:`~lqt_verify.tolerances.MAX_CONDITION`) is an error.
+    """
     n = problem.n
     M = np.eye(n) - problem.A + problem.B @ Kx
-    c = np.linalg.cond(M)
+    c = equilibrated_condition(M)
     if not np.isfinite(c) or c > tol.MAX_CONDITION:
         raise SingularSteadyStateError(
-            f"I − A + B·Kx: expected non-singular for (11)/(12), found condition number {c:.3g} > "
+            f"I − A + B·Kx: expected non-singular for (11)/(12), found (equilibrated) condition number {c:.3g} > "
             f"{tol.MAX_CONDITION:.0e}")
     return M
 
@@ -250,6 +273,8 @@ class Certificates:
     singular_values_F: np.ndarray
     cond_I_minus_phi: float
     """condition number of I − A + B·Kx (12)"""
+    cond_I_minus_phi_equilibrated: float
+    """the same after row/column equilibration (:func:`equilibrated_condition`): what (12) is tested with"""
     det_I_minus_phi: float
     """φ_c(1) = det(I − A + B Kx) of (12)"""
     FM_minus_I: float
@@ -368,6 +393,7 @@ def design(problem: TrackingProblem) -> Tracker:
         cond_F=float(s[0] / s[-1]) if s[-1] > 0 else float("inf"),
         singular_values_F=s,
         cond_I_minus_phi=float(np.linalg.cond(I_minus_phi)),
+        cond_I_minus_phi_equilibrated=equilibrated_condition(I_minus_phi),
         det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
         FM_minus_I=float(np.linalg.norm(FM - np.eye(problem.r), 2)),
     )

@@ -21,7 +21,7 @@ from lqt_verify.design import (
     state_feedback_gain,
     steady_state,
 )
-from lqt_verify.errors import RankDeficientFError, ShapeError, SingularSteadyStateError
+from lqt_verify.errors import RankDeficientFError, ShapeError
 from lqt_verify.problem import TrackingProblem, pbh_unobservable_modes
 from lqt_verify.references import constant
 from lqt_verify.simulation import simulate
@@ -217,10 +217,8 @@ def test_darex_12_analytic_riccati():
     assert np.linalg.cond(M) >= 0.1 * tol.MAX_CONDITION  # why it is in the catalogue
 
 
-@pytest.mark.xfail(raises=SingularSteadyStateError, strict=True,
-                   reason="design() refuses (12) by condition number > MAX_CONDITION although det(I - phi) = 1 "
-                          "exactly (darex-12 is badly scaled, not singular)")
 def test_darex_12_design_succeeds():
+    """darex-12 is badly scaled, not singular: det(I − φ) = 1 exactly, and design must accept it."""
     p = variant("darex-12").problem
     t = design(p)
     # analytic: F = Cr (I - A)^-1 B = 1e6, M = 1e-6

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import tolerances as tol
-from ..design import dare_residual
+from ..design import dare_residual, equilibrated_condition
 from ..errors import NumericalError
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from . import check
@@ -100,7 +100,9 @@ def eq12_nonsingular(variant):
     res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, 0.0, ">")
     M = np.eye(p.n) - d.phi
     s = np.linalg.svd(M, compute_uv=False)
-    well = res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], 1 / tol.MAX_CONDITION, ">",
+    res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], relation="info", note="raw, scaling-dependent")
+    ceq = equilibrated_condition(M)
+    well = res.measure("1 / cond(D_r (I − φ) D_c) (equilibrated)", 1.0 / ceq, 1 / tol.MAX_CONDITION, ">",
                        note="below this, (11) is numerically singular")
     det = float(np.linalg.det(M))
     charpoly_at_1 = float(np.real(np.prod(1.0 - lam)))
@@ -113,7 +115,7 @@ def eq12_nonsingular(variant):
     elif dist1 > 0 and not well.passed:
         res.verdict = CONDITIONAL
         res.reason = (f"(12) holds in exact arithmetic (ρ(φ) < 1, nearest closed-loop pole at distance {dist1:.3g} "
-                      f"from z = 1) but I − φ has condition number {s[0] / s[-1]:.3g}: the steady state (11) and "
+                      f"from z = 1) but I − φ has equilibrated condition number {ceq:.3g}: the steady state (11) and "
                       "F of (14) are numerically meaningless for this model. (12) holds only with a margin the "
                       "paper does not state.")
     else:
