@@ -39,15 +39,7 @@ def check(check_id: str, *, claim: str, equations: str):
 
 def _load() -> None:
     # import the modules that register checks (order = report order)
-    from . import certificates, theorems  # noqa: F401
-    try:
-        from . import solvers_qp  # noqa: F401
-    except ImportError:  # pragma: no cover - while being written
-        pass
-    try:
-        from . import solvers_casadi  # noqa: F401
-    except ImportError:  # pragma: no cover
-        pass
+    from . import certificates, solvers_casadi, solvers_qp, theorems  # noqa: F401
 
 
 def check_ids() -> list[str]:

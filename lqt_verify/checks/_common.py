@@ -12,7 +12,8 @@ from ..errors import NumericalError
 from ..results import ERROR, NOT_APPLICABLE, CheckResult
 from . import CHECKS
 
-__all__ = ["new_result", "PartialDesign", "partial_design", "tracker_or_na", "settle_index"]
+__all__ = ["new_result", "PartialDesign", "partial_design", "partial_design_or_error", "tracker_or_na",
+           "settle_index", "roundoff_floor"]
 
 
 def new_result(check_id: str) -> CheckResult:
@@ -55,6 +56,16 @@ def partial_design(problem) -> PartialDesign:
     except NumericalError as exc:
         tr, err = None, exc
     return PartialDesign(P=P, Kx=Kx, phi=phi, F=F, F_scale=F_scale, tracker=tr, error=err)
+
+
+def partial_design_or_error(problem, res: CheckResult) -> PartialDesign | None:
+    """:func:`partial_design`, or None after writing the numerical failure (the DARE) into ``res.reason``
+    (the verdict stays ``error``: the check could not run)."""
+    try:
+        return partial_design(problem)
+    except NumericalError as exc:
+        res.reason = f"{type(exc).__name__}: {exc}"
+        return None
 
 
 def tracker_or_na(variant, res: CheckResult) -> Tracker | None:

@@ -6,10 +6,9 @@ import numpy as np
 
 from .. import tolerances as tol
 from ..design import dare_residual, equilibrated_condition
-from ..errors import NumericalError
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from . import check
-from ._common import new_result, partial_design
+from ._common import new_result, partial_design_or_error
 
 #: iterations allowed for the independent Riccati value iteration
 _MAX_RICCATI_ITERATIONS = 200_000
@@ -38,10 +37,8 @@ def riccati_value_iteration(A, B, Q, R, *, rtol: float = 1e-13, max_iter: int = 
 def dare_certificate(variant):
     res = new_result("dare_certificate")
     p = variant.problem
-    try:
-        d = partial_design(p)
-    except NumericalError as exc:
-        res.reason = f"{type(exc).__name__}: {exc}"
+    d = partial_design_or_error(p, res)
+    if d is None:
         return res
     resid = dare_residual(p.A, p.B, p.Q, p.R, d.P)
     res.measure("relative DARE residual", resid, tol.DARE_RESIDUAL_RTOL)
@@ -62,10 +59,8 @@ def dare_certificate(variant):
 def closed_loop_stable(variant):
     res = new_result("closed_loop_stable")
     p = variant.problem
-    try:
-        d = partial_design(p)
-    except NumericalError as exc:
-        res.reason = f"{type(exc).__name__}: {exc}"
+    d = partial_design_or_error(p, res)
+    if d is None:
         return res
     eig = np.linalg.eigvals(d.phi)
     rho = float(np.max(np.abs(eig)))
@@ -90,10 +85,8 @@ def closed_loop_stable(variant):
 def eq12_nonsingular(variant):
     res = new_result("eq12_nonsingular")
     p = variant.problem
-    try:
-        d = partial_design(p)
-    except NumericalError as exc:
-        res.reason = f"{type(exc).__name__}: {exc}"
+    d = partial_design_or_error(p, res)
+    if d is None:
         return res
     lam = np.linalg.eigvals(d.phi)
     dist1 = float(np.min(np.abs(1.0 - lam)))
@@ -142,10 +135,8 @@ def rosenbrock_rank_at_one(problem) -> tuple[int, np.ndarray]:
 def rank_F(variant):
     res = new_result("rank_F")
     p = variant.problem
-    try:
-        d = partial_design(p)
-    except NumericalError as exc:
-        res.reason = f"{type(exc).__name__}: {exc}"
+    d = partial_design_or_error(p, res)
+    if d is None:
         return res
     if d.F is None:
         res.verdict = NOT_APPLICABLE

@@ -8,12 +8,11 @@ from scipy.optimize import linear_sum_assignment
 from .. import tolerances as tol
 from ..costs import two_norm_trapezoid
 from ..design import steady_state
-from ..errors import NumericalError
 from ..references import constant, ramp, step
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from ..simulation import LAWS, simulate
 from . import check
-from ._common import new_result, partial_design, roundoff_floor, tracker_or_na
+from ._common import new_result, partial_design_or_error, tracker_or_na
 
 #: the numbers of Table I of the paper (two norms by the trapezoid rule): (preview, extrapolation)
 PAPER_TABLE_I = {
@@ -77,7 +76,6 @@ def thm1_stability(variant):
     x_inf, _ = steady_state(tr, r_inf)
     ref = constant(K + 1, r_inf)
     rho = tr.certificates.spectral_radius
-    floor = roundoff_floor(x_inf, variant.x0) + tol.ROUNDOFF_RTOL * np.linalg.norm(tr.P)
     # (19): x_k − x∞ = φ^k (x_0 − x∞) when r_k = r∞ for all k (the sum of the geometric series in closed form)
     d0 = variant.x0 - x_inf
     pred = np.empty((K + 1, p.n))
@@ -119,10 +117,8 @@ def phi_nilpotent(variant):
     import scipy.linalg as sla
 
     res = new_result("phi_nilpotent")
-    try:
-        d = partial_design(variant.problem)
-    except NumericalError as exc:
-        res.reason = f"{type(exc).__name__}: {exc}"
+    d = partial_design_or_error(variant.problem, res)
+    if d is None:
         return res
     n = variant.problem.n
     phi = d.phi
@@ -161,10 +157,8 @@ def thm2_zero_error(variant):
     res = new_result("thm2_zero_error")
     p = variant.problem
     r_inf = variant.r_const
-    try:
-        d = partial_design(p)
-    except NumericalError as exc:
-        res.reason = f"{type(exc).__name__}: {exc}"
+    d = partial_design_or_error(p, res)
+    if d is None:
         return res
     if d.F is None:
         res.verdict = NOT_APPLICABLE
