@@ -39,7 +39,11 @@ def check(check_id: str, *, claim: str, equations: str):
 
 def _load() -> None:
     # import the modules that register checks (order = report order)
-    from . import certificates, solvers_casadi, solvers_qp, theorems  # noqa: F401
+    # registration order = report order: certificates, theorems, then the solver cross-checks
+    from . import certificates  # noqa: F401
+    from . import theorems  # noqa: F401
+    from . import solvers_qp  # noqa: F401
+    from . import solvers_casadi  # noqa: F401
 
 
 def check_ids() -> list[str]:
