@@ -438,12 +438,14 @@ def load_model(path) -> Variant:
 
     Examples
     --------
-    >>> from pathlib import Path
-    >>> import lqt_verify
-    >>> ex = Path(lqt_verify.__file__).parent.parent / "examples" / "dc_motor.toml"
-    >>> v = load_model(ex) if ex.exists() else None
-    >>> v is None or (v.problem.n, v.problem.m, v.problem.r) == (2, 1, 1)
-    True
+    >>> import tempfile, pathlib
+    >>> model = {"name": "di", "dt": 0.1, "A": [[1, 0.1], [0, 1]], "B": [[0.005], [0.1]], "Cr": [[1, 0]],
+    ...          "Q1": [0, 1], "Q2": [10], "R": [0.1], "x0": [0, 0], "horizon": 50,
+    ...          "reference": {"kind": "step", "value": 1.0, "start": 5}}
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     v = load_model(dump_model(model, pathlib.Path(d) / "di.toml"))
+    >>> (v.problem.n, v.problem.m, v.problem.r, v.problem.case), v.references["step"].shape
+    ((2, 1, 1, 'square'), (51, 1))
     """
     path = Path(path)
     return variant_from_dict(read_model_dict(path), path=path)

@@ -114,7 +114,7 @@ def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labe
     :class:`~lqt_verify.simulation.Trajectory` simulated on the same reference.
     """
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(7.2, 6.4), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9.6, 6.6), sharex=True)
     styles = ["-", "--", ":"]
     first = next(iter(trajectories.values()))
     t = np.asarray(first.t)
@@ -142,7 +142,7 @@ def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labe
     axes[0].set_title(title, fontsize=10)
     for ax in axes:
         ax.grid(True, lw=0.3)
-        ax.legend(fontsize=6, loc="upper right", ncol=2, framealpha=0.7)
+        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, framealpha=0.7)
     fig.tight_layout()
     return figure_to_svg(fig)
 

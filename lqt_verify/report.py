@@ -235,7 +235,9 @@ def _eigen_section(variant, tracker) -> dict:
         groups["closed loop A − B Kx"] = np.linalg.eigvals(tracker.phi)
     if variant.estimator is not None:
         groups["estimator (I − L_o C) A (24)"] = np.linalg.eigvals(variant.estimator.error_matrix(p.A))
-    rows = [{"label": k, "rho": float(np.max(np.abs(v))), "values": sorted(v, key=lambda z: -abs(z))}
+    rows = [{"label": k, "rho": float(np.max(np.abs(v))),
+             "values": ", ".join(_fmt(complex(z)) if abs(np.imag(z)) > 0 else _fmt(float(np.real(z)))
+                                 for z in sorted(v, key=lambda z: -abs(z)))}
             for k, v in groups.items()]
     return {"plot": _plot_or_error(eigenvalue_plot, groups, title="Eigenvalues and the unit circle"),
             "rows": rows}
