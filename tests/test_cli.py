@@ -157,3 +157,41 @@ def test_report_subcommand(capsys, tmp_path, fixture_checks):
     assert code == 1
     data = json.loads((out_dir / "double-integrator.json").read_text())
     assert [r["verdict"] for r in data["results"]] == ["confirmed", "error"]
+
+
+def test_report_all_selects_every_variant(capsys, tmp_path, monkeypatch):
+    """``report --all`` (and no selection) hands every built-in variant to the generator, with the jobs asked."""
+    import lqt_verify.report as report
+
+    seen = {}
+
+    def fake_generate(specs, out_dir, **kw):
+        seen["specs"], seen["kw"] = list(specs), kw
+        return []
+
+    monkeypatch.setattr(report, "generate_reports", fake_generate)
+    for argv in (["report", "--all"], ["report"]):
+        code, out, _ = _run(capsys, *argv, "--out", str(tmp_path), "--jobs", "3")
+        assert code == 0 and "wrote 0 report(s)" in out
+        assert [s.ref for s in seen["specs"]] == variant_names()
+        assert {s.kind for s in seen["specs"]} == {"variant"} and seen["kw"]["jobs"] == 3
+
+
+def test_progress_bar_on_a_terminal():
+    import io
+
+    from lqt_verify.report import ReportSummary
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    stream = Tty()
+    bar = cli._Progress(stream, 2)
+    bar(1, 2, ReportSummary(name="a", stem="a", verdicts={"x": "confirmed"}))
+    bar(2, 2, ReportSummary(name="b", stem="b", error="boom"))
+    text = stream.getvalue()
+    assert text.count("\r[") == 3 and "2/2" in text and text.endswith("\n")
+    plain = io.StringIO()
+    cli._Progress(plain, 1)(1, 1, ReportSummary(name="b", stem="b", error="boom"))
+    assert plain.getvalue() == "[1/1] b: ERROR boom (0.0 s)\n"
