@@ -25,6 +25,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings as _warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -381,16 +382,18 @@ class ReportSummary:
 
 
 def write_report(variant, results: Sequence[CheckResult], out_dir, *, stem: str | None = None,
-                 command: str | None = None) -> ReportSummary:
+                 command: str | None = None, warnings: Sequence[str] = ()) -> ReportSummary:
     """Render and atomically write ``<stem>.html`` and ``<stem>.json`` into ``out_dir``.
 
     Both files are rendered completely before either is written, so a rendering failure leaves
-    the previous files untouched.
+    the previous files untouched. ``warnings`` (Python warnings raised while the checks ran) are
+    listed in the provenance section and the JSON.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = stem or safe_stem(variant.name)
     prov = provenance(command=command)
+    prov["warnings"] = list(warnings)
     html = render_report(variant, results, prov=prov)
     js = _json_payload(_variant_meta(variant), results, prov)
     atomic_write_text(out_dir / f"{stem}.json", js)
@@ -465,8 +468,14 @@ def build_one(spec: ModelSpec, out_dir, *, stem: str, only: Sequence[str] | None
         if results is None:
             from .checks import run_checks
 
-            results = run_checks(variant, only=only)
-        summary = write_report(variant, results, out_dir, stem=stem, command=command)
+            with _warnings.catch_warnings(record=True) as caught:
+                _warnings.simplefilter("default")  # each distinct warning once, recorded instead of printed
+                results = run_checks(variant, only=only)
+            seen = dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)
+            warns = list(seen)[:50]
+        else:
+            warns = []
+        summary = write_report(variant, results, out_dir, stem=stem, command=command, warnings=warns)
     except Exception as exc:  # noqa: BLE001 - shown in the index as an error
         msg = f"{type(exc).__name__}: {exc}"
         summary = ReportSummary(name=name, stem=stem, error=msg,
