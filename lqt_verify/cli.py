@@ -6,8 +6,8 @@ Sub-commands::
     lqt-verify check (--variant NAME | --model FILE) [--json] [--only CHECK_ID ...]
     lqt-verify report [--all | --variant NAME ... | --model FILE ...] [--out DIR] [--jobs J] [--only ...]
 
-Exit codes: 0 when no check is ``refuted`` or ``error``, 1 when one is, 2 for bad input or usage
-(a one-line message on stderr, no traceback).
+Exit codes: 0 when no check is ``refuted`` or ``error``, 1 when one is (or a numerical failure
+outside the checks), 2 for bad input or usage (a one-line message on stderr, no traceback).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import sys
 import time
 from typing import Sequence
 
-from .errors import InputError
+from .errors import InputError, LQTError
 from .results import ERROR, REFUTED
 
 __all__ = ["build_parser", "main", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
@@ -248,6 +248,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         msg = " ".join(str(exc).split())
         print(f"lqt-verify: error: {msg}", file=sys.stderr)
         return EXIT_USAGE
+    except LQTError as exc:  # a numerical failure outside any check (e.g. building the variant)
+        msg = " ".join(str(exc).split())
+        print(f"lqt-verify: failed: {type(exc).__name__}: {msg}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:  # pragma: no cover
         print("lqt-verify: interrupted", file=sys.stderr)
         return 130

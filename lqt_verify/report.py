@@ -201,7 +201,26 @@ def _design_section(variant) -> dict:
     try:
         tracker = design(p)
     except Exception as exc:  # noqa: BLE001 - shown in the report
-        return {"tracker": None, "error": f"{type(exc).__name__}: {exc}", "gains": [], "certificates": []}
+        out = {"tracker": None, "error": f"{type(exc).__name__}: {exc}", "gains": [], "certificates": [],
+               "phi": None}
+        # the regulator part (9) may still exist (e.g. F rank deficient): show it and its closed loop
+        try:
+            from .design import dare_residual, solve_dare, state_feedback_gain
+
+            P = solve_dare(p.A, p.B, p.Q, p.R)
+            Kx = state_feedback_gain(p.A, p.B, p.R, P)
+            out["phi"] = p.A - p.B @ Kx
+            res = dare_residual(p.A, p.B, p.Q, p.R, P)
+            rho = float(np.max(np.abs(np.linalg.eigvals(out["phi"]))))
+            out["certificates"] = [
+                {"name": "relative DARE residual (9)", "value": res, "relation": "≤",
+                 "tolerance": tol.DARE_RESIDUAL_RTOL, "passed": res <= tol.DARE_RESIDUAL_RTOL},
+                {"name": "spectral radius ρ(A − B Kx)", "value": rho, "relation": "<",
+                 "tolerance": 1 - tol.STABILITY_MARGIN, "passed": rho < 1 - tol.STABILITY_MARGIN}]
+            out["gains"] = [("Kx (9)", _matrix_text(Kx), Kx.shape), ("P (9)", _matrix_text(P), P.shape)]
+        except Exception:  # noqa: BLE001 - nothing more to show
+            pass
+        return out
     c = tracker.certificates
     certs = [
         ("relative DARE residual (9)", c.dare_residual, "≤", tol.DARE_RESIDUAL_RTOL,
@@ -222,18 +241,18 @@ def _design_section(variant) -> dict:
     gains = [(name, _matrix_text(getattr(tracker, attr)), getattr(tracker, attr).shape)
              for name, attr in (("Kx (9)", "Kx"), ("KQ (9)", "KQ"), ("KS (14)", "KS"), ("M (16)", "M"),
                                 ("F (14)", "F"), ("P (9)", "P"))]
-    return {"tracker": tracker, "error": None, "gains": gains,
+    return {"tracker": tracker, "error": None, "gains": gains, "phi": tracker.phi,
             "certificates": [{"name": n, "value": v, "relation": rel, "tolerance": t, "passed": ok}
                              for n, v, rel, t, ok in certs]}
 
 
-def _eigen_section(variant, tracker) -> dict:
+def _eigen_section(variant, phi) -> dict:
     from .plots import eigenvalue_plot
 
     p = variant.problem
     groups = {"open loop A": np.linalg.eigvals(p.A)}
-    if tracker is not None:
-        groups["closed loop A − B Kx"] = np.linalg.eigvals(tracker.phi)
+    if phi is not None:
+        groups["closed loop A − B Kx"] = np.linalg.eigvals(phi)
     if variant.estimator is not None:
         groups["estimator (I − L_o C) A (24)"] = np.linalg.eigvals(variant.estimator.error_matrix(p.A))
     rows = [{"label": k, "rho": float(np.max(np.abs(v))),
@@ -338,7 +357,7 @@ def render_report(variant, results: Sequence[CheckResult], *, command: str | Non
         "matrices": [(name, _matrix_text(M), np.shape(M)) for name, M in matrices],
         "weights": [("Q1", _weight_text(p.Q1)), ("Q2", _weight_text(p.Q2)), ("R", _weight_text(p.R))],
         "design": des,
-        "eig": _eigen_section(variant, des["tracker"]),
+        "eig": _eigen_section(variant, des["phi"]),
         "tracking": _tracking_section(variant, des["tracker"]),
         "checks": _check_sections(results),
         "counts": _counts(r.verdict for r in results),

@@ -235,3 +235,18 @@ def test_build_one_never_raises(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "render_report", lambda *a, **k: 1 / 0)
     s = build_one(ModelSpec("variant", "double-integrator"), tmp_path, stem="di", results=[])
     assert s.error.startswith("ZeroDivisionError")
+
+
+def test_design_failure_is_shown(tmp_path):
+    """A plant with an invariant zero at z = 1 (C_r (I − A)^{-1} B = 1/0.5 − 0.4/0.2 = 0): design raises,
+    the report still shows the error, the regulator certificates and the closed-loop eigenvalues."""
+    from lqt_verify.modelfile import variant_from_dict
+
+    v = variant_from_dict({"name": "zero-at-one", "A": [[0.5, 0.0], [0.0, 0.8]], "B": [[1.0], [1.0]],
+                           "Cr": [[1.0, -0.4]], "Q1": [1.0, 1.0], "Q2": [1.0], "R": [1.0], "x0": [0.0, 0.0],
+                           "horizon": 20, "reference": {"kind": "constant", "value": 1.0}})
+    s = write_report(v, [], tmp_path)
+    raw = (tmp_path / s.html).read_text(encoding="utf-8")
+    assert "design(problem) failed" in raw and "RankDeficientFError" in raw
+    assert "closed loop A − B Kx" in raw and "relative DARE residual (9)" in raw
+    assert raw.count("<svg") == 1  # the eigenvalue plot; no tracking plot without a tracker
