@@ -208,6 +208,9 @@ def _is_number(x) -> bool:
 
 
 def _check_kind(path, key: str, value, kind: str):
+    if kind in ("str", "bool", "number", "int") and isinstance(value, (np.ndarray, list)) and np.size(value) == 1:
+        value = np.asarray(value).reshape(-1)[0]  # a 1-element array holds a scalar (.npz / .mat)
+        value = value.item() if isinstance(value, np.generic) else value
     if kind == "str":
         if not isinstance(value, str):
             raise _err(path, key, f"expected a string, found {_found(value)}")

@@ -164,3 +164,28 @@ def test_unknown_extension_and_missing_file(tmp_path):
         load_model(garbage)
     # a ModelFileError is an input error (ValueError), so the CLI maps it to exit code 2
     assert issubclass(ModelFileError, ValueError)
+
+
+def test_npz_one_element_arrays_and_mat_structs(tmp_path):
+    """Scalars and strings may be 1-element arrays (.npz); a .mat file may hold the tables as structs."""
+    import scipy.io
+
+    flat = {k: np.asarray(v) for k, v in MODEL.items() if not isinstance(v, dict)}
+    flat.update(name=np.array([MODEL["name"]]), dt=np.array([MODEL["dt"]]), horizon=np.array([MODEL["horizon"]]),
+                continuous=np.array([False]))
+    flat.update({f"reference_{k}": np.asarray(v) for k, v in MODEL["reference"].items()})
+    flat.update({f"estimator_{k}": np.asarray(v) for k, v in MODEL["estimator"].items()})
+    np.savez(tmp_path / "one.npz", **flat)
+    a = load_model(tmp_path / "one.npz")
+    mat = {k: v for k, v in flat.items() if not k.startswith(("reference_", "estimator_"))}
+    mat["continuous"] = np.uint8(0)
+    mat["reference"] = {k: np.asarray(v) for k, v in MODEL["reference"].items()}
+    mat["estimator"] = {k: np.asarray(v) for k, v in MODEL["estimator"].items()}
+    scipy.io.savemat(tmp_path / "structs.mat", mat)
+    b = load_model(tmp_path / "structs.mat")
+    for v in (a, b):
+        assert v.name == MODEL["name"] and v.problem.dt == MODEL["dt"] and v.horizon == MODEL["horizon"]
+        assert_allclose(v.problem.A, np.array(MODEL["A"]), rtol=tol.FORMULA_RTOL)
+        assert_allclose(next(iter(v.references.values())), next(iter(load_model(
+            _write(tmp_path, MODEL, ".toml")).references.values())), rtol=tol.FORMULA_RTOL)
+        assert v.estimator.kind == "kalman"
