@@ -1,5 +1,6 @@
 """Real-browser test: headless Chromium loads index.html and one report (no console messages, DOM rendered,
-screenshot not blank). Skipped only where no Chromium binary exists (CI installs it: see .ci/run).
+screenshot not blank). Skipped only where no Chromium binary exists; CI installs it (.ci/run) and sets
+``LQT_REQUIRE_BROWSER=1`` so that a missing browser fails there instead of skipping.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ CHROMIUM = _chromium()
 
 def _run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
     if CHROMIUM is None:
+        if os.environ.get("LQT_REQUIRE_BROWSER"):
+            pytest.fail("LQT_REQUIRE_BROWSER is set (CI) but Chromium is not installed")
         pytest.skip("Chromium is not installed (looked for /usr/bin/chromium and chromium on PATH)")
     profile = tmp_path / f"profile-{len(list(tmp_path.glob('profile-*')))}"
     cmd = [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0", *args]
