@@ -106,7 +106,7 @@ def test_check_json_and_model(capsys, fixture_checks):
                         "--only", "cli.dare", "cli.refuted")
     assert code == 1
     payload = json.loads(out)
-    assert payload["variant"]["name"] == "dc-motor"
+    assert payload["variant"]["name"] == "dc-motor-angle"
     assert [(r["id"], r["verdict"]) for r in payload["results"]] == [("cli.dare", "confirmed"),
                                                                      ("cli.refuted", "refuted")]
     dare = payload["results"][0]["measurements"][0]
@@ -146,7 +146,7 @@ def test_report_subcommand(capsys, tmp_path, fixture_checks):
                           str(EXAMPLES / "mass_spring_mimo.toml"), "--out", str(out_dir), "--only", "cli.dare",
                           "--jobs", "2")
     assert code == 0, err
-    for stem in ("dc-motor", "mass-spring-mimo"):
+    for stem in ("dc-motor-angle", "mass-spring-mimo"):
         assert (out_dir / f"{stem}.html").is_file() and (out_dir / f"{stem}.json").is_file()
     assert (out_dir / "index.html").is_file()
     assert "wrote 2 report(s)" in out and " s" in out

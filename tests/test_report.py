@@ -85,7 +85,7 @@ def _parse(path) -> _Collector:
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp("reports")
     models = tmp_path_factory.mktemp("models")
-    text = (EXAMPLES / "dc_motor.toml").read_text().replace('name = "dc-motor"', f'name = "{EVIL}"')
+    text = (EXAMPLES / "dc_motor.toml").read_text().replace('name = "dc-motor-angle"', f'name = "{EVIL}"')
     evil_path = models / "evil.toml"
     evil_path.write_text(text)
     evil = load_model(evil_path)
