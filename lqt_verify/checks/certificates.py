@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .. import tolerances as tol
@@ -68,7 +70,9 @@ def closed_loop_stable(variant):
     # independent certificate: a positive definite Lyapunov solution of φᵀXφ − X + I = 0 exists iff ρ < 1
     import scipy.linalg as sla
 
-    X = sla.solve_discrete_lyapunov(d.phi.T, np.eye(p.n))
+    with warnings.catch_warnings():  # an ill-conditioned solve is judged by the residual below, not by a warning
+        warnings.simplefilter("ignore", sla.LinAlgWarning)
+        X = sla.solve_discrete_lyapunov(d.phi.T, np.eye(p.n))
     lyap_res = np.linalg.norm(d.phi.T @ X @ d.phi - X + np.eye(p.n)) / (1 + np.linalg.norm(X))
     res.measure("Lyapunov residual ‖φᵀXφ − X + I‖/(1+‖X‖)", lyap_res, tol.FORMULA_RTOL * p.n)
     res.measure("min eig(X) of the Lyapunov certificate", float(np.linalg.eigvalsh(0.5 * (X + X.T))[0]), 0.0, ">")
