@@ -1,0 +1,752 @@
+"""Benchmarks of issue 6: what each path of lqt_verify costs and how it grows with N and n.
+
+Paths (each one the public function of its module, timed with :func:`time.perf_counter`):
+
+==================  ==========================================================================
+``design``          :func:`lqt_verify.design.design` — DARE (9) + gains (9)/(14) (independent of N)
+``simulate``        :func:`lqt_verify.simulation.simulate`, law (15), N steps, constant reference
+``closed_form``     ``design`` + ``simulate`` together (the closed-form path of the targets)
+``recursion_7``     :func:`lqt_verify.finite_horizon.finite_horizon` — the recursion (7)
+``qp_cold``         :func:`lqt_verify.qp.centered_qp` after :func:`lqt_verify.qp.clear_cache`
+                    (cvxpy compile + Clarabel solve; ``compile_time``/``solve_time`` from QPResult)
+``qp_warm``         the same compiled problem re-solved with another x0 (cvxpy Parameters)
+``ocp_<s>_cold``    :func:`lqt_verify.ocp.solve_finite_horizon_ocp` with ``solver=s``: builds the
+                    CasADi ``Opti`` and solves once (CasADi's plugin set-up included)
+``ocp_<s>_warm``    the same ``Opti`` re-solved with another x0 (``ocp._OCP`` — no public
+                    re-solve API exists; see README)
+==================  ==========================================================================
+
+Sweeps: N ∈ {500, …, 16000} on the ``quadrotor`` variant (n = 10, m = 4, r = 4, the paper's size) and
+n ∈ {4, 10, 20, 40} at N = 2000 on random stabilizable systems (seeded, m = 4, r = min(4, n)).
+Each group of paths runs in its own subprocess, so that the peak RSS (``ru_maxrss``) is that of the
+case alone; Python allocations are measured by an extra :mod:`tracemalloc` run (not timed).
+Timings are medians of ``runs`` repetitions after one warm-up at N = 50.
+
+``python benchmarks/run.py [--quick] [--out DIR] [--skip-100k] [--solvers osqp,hpipm] [--budget S]``
+prints the table, the ratios and the targets (PASS/FAIL with the measured numbers), and writes
+``DIR/benchmarks/results.json`` and ``DIR/reports/performance.html`` (DIR defaults to the repository).
+"""
+
+from __future__ import annotations
+
+import argparse
+import html
+import io
+import json
+import math
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+import tracemalloc
+from dataclasses import dataclass, field
+
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+N_SWEEP = (500, 1000, 2000, 4000, 8000, 16000)
+N_SWEEP_QUICK = (50, 100)
+N_SWEEP_N = 2000
+N_SWEEP_N_QUICK = 50
+DIMS = (4, 10, 20, 40)
+DIMS_QUICK = (4, 10)
+N_100K = 100_000
+WARMUP_N = 50
+SEED = 20240611
+#: runs per case (median reported); fewer when the predicted time of a case exceeds the budget
+RUNS_FAST = 5
+RUNS_SOLVER = 3
+#: a case whose predicted time exceeds this many seconds is run once, or skipped if one run would
+DEFAULT_BUDGET = 90.0
+GIB = 1024 ** 3
+
+FAST_PATHS = ("design", "simulate", "closed_form", "recursion_7")
+QP_PATHS = ("qp_cold", "qp_warm")
+
+# ---------------------------------------------------------------------------------------- targets
+#: t(16000)/t(2000) for linear growth is 8; the issue allows up to 10
+TARGET_GROWTH = 10.0
+#: cvxpy compile time / Clarabel solve time at N = 8000 must be at most 1
+TARGET_COMPILE_OVER_SOLVE = 1.0
+#: cheapest QP / closed form at N = 8000 must be at least 50
+TARGET_SPEEDUP = 50.0
+#: the machine's memory
+TARGET_100K_BYTES = 24 * GIB
+
+
+# ======================================================================================== models
+def random_problem(n: int, *, m: int = 4, seed: int = SEED):
+    """A random stabilizable tracking problem of state dimension ``n`` (fixed seed per n).
+
+    A is Gaussian scaled to spectral radius 1.05 (at least one unstable mode, so the DARE is not
+    trivial); B (n × m), Cr (r × n, r = min(4, n)) Gaussian — generically controllable, and
+    generically without an invariant zero at z = 1, so F of (14) has full rank. Q1 = I, Q2 = I, R = I.
+
+    Parameters
+    ----------
+    n : int
+        State dimension.
+    m : int, optional
+        Input dimension (4: the paper's example).
+    seed : int, optional
+        Base seed; the generator is seeded with ``seed + n``.
+    """
+    from lqt_verify.problem import TrackingProblem
+
+    rng = np.random.default_rng(seed + n)
+    A = rng.standard_normal((n, n))
+    A *= 1.05 / max(abs(np.linalg.eigvals(A)))
+    B = rng.standard_normal((n, m))
+    r = min(4, n)
+    Cr = rng.standard_normal((r, n))
+    return TrackingProblem(A=A, B=B, Cr=Cr, Q1=np.ones(n), Q2=np.ones(r), R=np.ones(m), name=f"random-n{n}",
+                           description=f"random stabilizable system n = {n}, m = {m}, r = {r} (seed {seed + n})",
+                           source="constructed for benchmarks/run.py")
+
+
+def model(kind: str, n: int):
+    """(problem, x0, r_inf) of a benchmark model: ``"quadrotor"`` (the catalogue variant) or ``"random"``."""
+    if kind == "quadrotor":
+        from lqt_verify.variants import get_variant
+
+        v = get_variant("quadrotor")
+        x0 = np.asarray(v.x0, float)
+        if not np.any(x0):  # the variant starts at rest; give the transient something to do
+            x0 = 0.1 * np.ones(v.problem.n)
+        return v.problem, x0, np.asarray(v.r_const, float)
+    if kind == "random":
+        p = random_problem(n)
+        rng = np.random.default_rng(SEED + 7 * n)
+        return p, rng.standard_normal(p.n), np.ones(p.r)
+    raise ValueError(f"model: expected 'quadrotor' or 'random', found {kind!r}")
+
+
+# ======================================================================================= measuring
+def _rss_bytes() -> int:
+    """Peak resident set size of this process so far (Linux: ru_maxrss is in KiB)."""
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return int(rss) * (1 if sys.platform == "darwin" else 1024)
+
+
+def _median(xs):
+    xs = [x for x in xs if x is not None and not (isinstance(x, float) and math.isnan(x))]
+    return float(statistics.median(xs)) if xs else None
+
+
+def _traced(fn):
+    """Peak Python allocation (bytes) of one call of ``fn`` under tracemalloc."""
+    tracemalloc.start()
+    try:
+        fn()
+        return int(tracemalloc.get_traced_memory()[1])
+    finally:
+        tracemalloc.stop()
+
+
+def _fast_ops(problem, x0, r_inf, N):
+    from lqt_verify.design import design
+    from lqt_verify.finite_horizon import finite_horizon
+    from lqt_verify.references import constant
+    from lqt_verify.simulation import simulate
+
+    ref = constant(N + 1, r_inf, r=problem.r)
+    tr = design(problem)
+    return {
+        "design": lambda: design(problem),
+        "simulate": lambda: simulate(problem, tr, ref, x0, law="preview"),
+        "closed_form": lambda: simulate(problem, design(problem), ref, x0, law="preview"),
+        "recursion_7": lambda: finite_horizon(problem, ref, x0),
+    }
+
+
+def _time_runs(fn, runs):
+    ts = []
+    out = None
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t0)
+    return ts, out
+
+
+def measure_group(spec: dict) -> dict:
+    """Measure one group of paths on one model and horizon, in this process.
+
+    Parameters
+    ----------
+    spec : dict
+        ``group`` ("fast", "qp" or "ocp-<solver>"), ``model`` ("quadrotor"/"random"), ``n``, ``N``,
+        ``runs`` (timed repetitions), ``cold_runs`` (ocp: cold builds), ``trace`` (tracemalloc run),
+        ``warmup`` (warm up once at N = 50 first).
+
+    Returns
+    -------
+    dict
+        ``paths``: {path: {"times": [...], "median": s, "py_peak_bytes": …, extra medians}},
+        ``rss_peak_bytes`` (process peak), ``rss_delta_bytes`` (peak growth during the measured
+        runs, above the peak after imports and warm-up).
+    """
+    group, kind, n, N = spec["group"], spec["model"], int(spec["n"]), int(spec["N"])
+    runs = int(spec.get("runs", RUNS_FAST))
+    trace = bool(spec.get("trace", True))
+    problem, x0, r_inf = model(kind, n)
+    x0b = 0.5 * x0 + 0.01  # a different initial state for warm re-solves
+    out: dict = {}
+    if spec.get("warmup", True):
+        _run_group(group, problem, x0, x0b, r_inf, min(WARMUP_N, N), 1, 1, False, {})
+    rss0 = _rss_bytes()
+    _run_group(group, problem, x0, x0b, r_inf, N, runs, int(spec.get("cold_runs", runs)), trace, out)
+    rss1 = _rss_bytes()
+    return {"spec": spec, "n": problem.n, "m": problem.m, "r": problem.r, "paths": out,
+            "rss_peak_bytes": rss1, "rss_delta_bytes": rss1 - rss0}
+
+
+def _run_group(group, problem, x0, x0b, r_inf, N, runs, cold_runs, trace, out):
+    if group == "fast":
+        ops = _fast_ops(problem, x0, r_inf, N)
+        for name, fn in ops.items():
+            ts, _ = _time_runs(fn, runs)
+            out[name] = {"times": ts, "median": _median(ts), "runs": runs,
+                         "py_peak_bytes": _traced(fn) if trace else None}
+        return
+    if group == "qp":
+        from lqt_verify import qp
+        from lqt_verify.design import design
+
+        tr = design(problem)
+
+        def cold():
+            qp.clear_cache()
+            return qp.centered_qp(problem, tr, r_inf, x0, N)
+
+        res = []
+        ts = []
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            res.append(cold())
+            ts.append(time.perf_counter() - t0)
+        out["qp_cold"] = {"times": ts, "median": _median(ts), "runs": runs,
+                          "compile_time": _median([q.compile_time for q in res]),
+                          "solve_time": _median([q.solve_time for q in res]),
+                          "cached": [q.cached for q in res], "status": res[-1].status,
+                          "primal_residual": max(q.primal_residual for q in res),
+                          "py_peak_bytes": _traced(cold) if trace else None}
+        # warm: the problem compiled by the last cold run, re-solved with other initial states
+        res, ts = [], []
+        for i in range(runs):
+            xa = x0b if i % 2 == 0 else x0
+            t0 = time.perf_counter()
+            res.append(qp.centered_qp(problem, tr, r_inf, xa, N))
+            ts.append(time.perf_counter() - t0)
+        out["qp_warm"] = {"times": ts, "median": _median(ts), "runs": runs,
+                          "compile_time": _median([q.compile_time for q in res]),
+                          "solve_time": _median([q.solve_time for q in res]),
+                          "cached": [q.cached for q in res], "status": res[-1].status,
+                          "primal_residual": max(q.primal_residual for q in res),
+                          "py_peak_bytes": (_traced(lambda: qp.centered_qp(problem, tr, r_inf, x0b, N))
+                                            if trace else None)}
+        qp.clear_cache()
+        return
+    if group.startswith("ocp-"):
+        from lqt_verify import ocp
+        from lqt_verify.references import constant
+
+        solver = group[4:]
+        ref = constant(N + 1, r_inf, r=problem.r)
+        builder = getattr(ocp, "_OCP", None)
+        ts = []
+        o = None
+        for i in range(max(1, cold_runs)):
+            t0 = time.perf_counter()
+            if i == 0 and builder is not None:
+                # exactly the body of solve_finite_horizon_ocp (build + one solve), keeping the object
+                # so that the warm re-solves below do not pay the build a second time
+                o = builder(problem, N, solver, None, None)
+                r0 = o.solve(ref, x0)
+            else:
+                r0 = ocp.solve_finite_horizon_ocp(problem, ref, x0, solver=solver)
+            ts.append(time.perf_counter() - t0)
+        out[f"ocp_{solver}_cold"] = {"times": ts, "median": _median(ts), "runs": len(ts),
+                                     "solver_time": r0.solve_time, "primal_residual": r0.primal_residual,
+                                     "status": str(r0.return_status), "py_peak_bytes": None}
+        if o is None:  # no way to re-solve a built Opti
+            out[f"ocp_{solver}_warm"] = {"times": [], "median": None, "runs": 0,
+                                         "note": "lqt_verify.ocp has no re-solvable OCP object"}
+            return
+        res, ts = [], []
+        for i in range(runs):
+            xa = x0b if i % 2 == 0 else x0
+            t0 = time.perf_counter()
+            res.append(o.solve(ref, xa))
+            ts.append(time.perf_counter() - t0)
+        out[f"ocp_{solver}_warm"] = {"times": ts, "median": _median(ts), "runs": runs,
+                                     "primal_residual": max(q.primal_residual for q in res),
+                                     "status": str(res[-1].return_status), "py_peak_bytes": None}
+        return
+    raise ValueError(f"group: expected 'fast', 'qp' or 'ocp-<solver>', found {group!r}")
+
+
+def measure_100k(N: int = N_100K) -> dict:
+    """One centered QP (:func:`lqt_verify.qp.centered_qp`) on the quadrotor at horizon N, cold."""
+    from lqt_verify import qp
+    from lqt_verify.design import design
+
+    problem, x0, r_inf = model("quadrotor", 10)
+    tr = design(problem)
+    qp.centered_qp(problem, tr, r_inf, x0, WARMUP_N)  # warm-up (imports, first-call overhead)
+    qp.clear_cache()
+    rss0 = _rss_bytes()
+    t0 = time.perf_counter()
+    q = qp.centered_qp(problem, tr, r_inf, x0, N)
+    t = time.perf_counter() - t0
+    rss1 = _rss_bytes()
+    return {"N": N, "n": problem.n, "time": t, "compile_time": q.compile_time, "solve_time": q.solve_time,
+            "status": q.status, "primal_residual": q.primal_residual, "rss_peak_bytes": rss1,
+            "rss_delta_bytes": rss1 - rss0}
+
+
+def run_isolated(spec: dict, *, isolate: bool = True, timeout: float | None = None) -> dict:
+    """Run :func:`measure_group` (or the 100k case, ``spec["group"] == "qp100k"``) in a fresh subprocess.
+
+    With ``isolate=False`` it runs in this process (fast, for smoke tests; the RSS numbers are then
+    those of the whole process).
+    """
+    if not isolate:
+        return measure_100k(int(spec["N"])) if spec["group"] == "qp100k" else measure_group(spec)
+    cmd = [sys.executable, os.path.abspath(__file__), "--case", json.dumps(spec)]
+    env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=REPO)
+    except subprocess.TimeoutExpired:
+        return {"spec": spec, "error": f"timeout after {timeout} s"}
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+    if p.returncode != 0 or not lines:
+        tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
+        return {"spec": spec, "error": f"exit code {p.returncode}: " + " | ".join(tail)}
+    return json.loads(lines[-1])
+
+
+# ========================================================================================== sweeps
+@dataclass
+class Sweep:
+    """Results of one sweep: entries[path][x] = measurement dict (x = N or n)."""
+
+    axis: str
+    values: tuple
+    entries: dict = field(default_factory=dict)
+    groups: list = field(default_factory=list)
+    skipped: list = field(default_factory=list)
+
+    def median(self, path, x):
+        e = self.entries.get(path, {}).get(x)
+        return None if e is None else e.get("median")
+
+
+def _predict(points, x_next):
+    """Predicted time at ``x_next`` from the last two measured (x, t): power law with their exponent (≥ 1)."""
+    pts = [(x, t) for x, t in points if t]
+    if not pts:
+        return None, None
+    if len(pts) == 1:
+        x, t = pts[0]
+        return t * x_next / x, 1.0
+    (xa, ta), (xb, tb) = pts[-2], pts[-1]
+    alpha = max(1.0, math.log(tb / ta) / math.log(xb / xa)) if ta > 0 and xb != xa else 1.0
+    return tb * (x_next / xb) ** alpha, alpha
+
+
+def run_sweep(axis: str, values, *, kind: str, fixed: int, groups, budget: float, isolate: bool,
+              runs_fast: int = RUNS_FAST, runs_solver: int = RUNS_SOLVER, log=print) -> Sweep:
+    """Run every group at every value of ``axis`` ("N" with n = ``fixed`` or "n" with N = ``fixed``).
+
+    A CasADi group whose predicted cold build (power law through its last two measured points, the
+    exponent shown) exceeds ``budget`` seconds is skipped at that value and beyond; one predicted above
+    ``budget / 3`` is run once instead of three times.
+    """
+    sw = Sweep(axis=axis, values=tuple(values))
+    for group in groups:
+        cold_pts = []
+        stop = None
+        for x in values:
+            n, N = (fixed, x) if axis == "N" else (x, fixed)
+            spec = {"group": group, "model": kind, "n": n, "N": N, "trace": True}
+            spec["runs"] = runs_fast if group == "fast" else runs_solver
+            if group.startswith("ocp-"):
+                spec["trace"] = False
+                pred, alpha = _predict(cold_pts, x)
+                spec["cold_runs"] = runs_solver
+                if stop is None and pred is not None and pred > budget:
+                    stop = (f"{group}: skipped at {axis} >= {x}: predicted cold build {pred:.0f} s > budget "
+                            f"{budget:.0f} s (power law through the last two measured points, exponent "
+                            f"{alpha:.2f}); warm re-solves need that build too")
+                    log("  " + stop)
+                if stop is not None:
+                    sw.skipped.append({"group": group, axis: x, "reason": stop, "predicted_cold_s": pred,
+                                       "exponent": alpha})
+                    continue
+                if pred is not None and pred > budget / 3:
+                    spec["cold_runs"] = 1
+            t0 = time.perf_counter()
+            res = run_isolated(spec, isolate=isolate, timeout=max(600.0, 20 * budget))
+            wall = time.perf_counter() - t0
+            res["wall"] = wall
+            sw.groups.append(res)
+            if "error" in res:
+                log(f"  {group:<12} {axis}={x:<6} ERROR {res['error']}")
+                sw.skipped.append({"group": group, axis: x, "reason": res["error"]})
+                if group.startswith("ocp-"):
+                    stop = f"{group}: stopped after an error at {axis} = {x}"
+                continue
+            for path, e in res["paths"].items():
+                e = dict(e, rss_peak_bytes=res["rss_peak_bytes"], rss_delta_bytes=res["rss_delta_bytes"])
+                sw.entries.setdefault(path, {})[x] = e
+                if path.endswith("_cold") and path.startswith("ocp_"):
+                    cold_pts.append((x, e["median"]))
+            desc = ", ".join(f"{p}={e['median']:.4g}s" for p, e in res["paths"].items() if e.get("median"))
+            log(f"  {group:<12} {axis}={x:<6} ({wall:5.1f} s wall) {desc}")
+    return sw
+
+
+# ========================================================================================= ratios
+def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
+    """Ratios measured side by side in one run, and the four targets of issue 6 with PASS/FAIL.
+
+    Returns
+    -------
+    ratios : dict
+        ``growth[path] = t(16000)/t(2000)`` (or the largest measured pair, labelled),
+        ``qp_over_closed[path][N]``, ``compile_over_solve[path][N]``.
+    targets : list of dict
+        ``name``, ``measured``, ``limit``, ``passed`` (True/False/None = not measurable), ``detail``.
+    """
+    Ns = sN.values
+    lo, hi = (2000, 16000) if 2000 in Ns and 16000 in Ns else (Ns[0], Ns[-1])
+    growth = {}
+    for path, ent in sN.entries.items():
+        tl, th = (ent.get(lo) or {}).get("median"), (ent.get(hi) or {}).get("median")
+        if tl and th:
+            growth[path] = {"ratio": th / tl, "lo": lo, "hi": hi, "complete": True}
+        else:  # the largest measured pair, for paths skipped at large N
+            xs = sorted(x for x, e in ent.items() if e.get("median"))
+            if len(xs) >= 2:
+                a, b = xs[0] if lo not in xs else lo, xs[-1]
+                if a == b:
+                    a = xs[0]
+                ta, tb = ent[a]["median"], ent[b]["median"]
+                alpha = math.log(tb / ta) / math.log(b / a)
+                growth[path] = {"ratio": tb / ta, "lo": a, "hi": b, "complete": False, "exponent": alpha,
+                                "implied_ratio_8x": 8 ** alpha}
+    closed = sN.entries.get("closed_form", {})
+    qp_paths = [p for p in sN.entries if p.startswith(("qp_", "ocp_"))]
+    over = {p: {N: sN.entries[p][N]["median"] / closed[N]["median"] for N in Ns
+                if N in sN.entries[p] and N in closed and sN.entries[p][N].get("median")} for p in qp_paths}
+    cos = {p: {N: e["compile_time"] / e["solve_time"] for N, e in sN.entries.get(p, {}).items()
+               if e.get("compile_time") is not None and e.get("solve_time")} for p in QP_PATHS}
+    targets = []
+    for path in sorted(sN.entries):
+        g = growth.get(path)
+        if g is None:
+            targets.append({"name": f"linear growth: {path}", "measured": None, "limit": TARGET_GROWTH,
+                            "passed": None, "detail": "fewer than two horizons measured"})
+        elif g["complete"]:
+            # the issue's limit is 10 for a factor 8 in N; for other pairs (--quick) the same 25 % margin
+            lim = TARGET_GROWTH * (g["hi"] / g["lo"]) / 8
+            targets.append({"name": f"linear growth: {path}", "measured": g["ratio"], "limit": lim,
+                            "passed": g["ratio"] <= lim,
+                            "detail": f"t({g['hi']})/t({g['lo']}) = {g['ratio']:.2f} (linear: {g['hi'] / g['lo']:.0f}, "
+                                      f"limit {lim:.2f})"})
+        else:
+            implied = g["implied_ratio_8x"]
+            targets.append({"name": f"linear growth: {path}", "measured": implied, "limit": TARGET_GROWTH,
+                            "passed": False if implied > TARGET_GROWTH else None,
+                            "detail": f"not measured at N = {hi} (skipped, see 'skipped'); measured "
+                                      f"t({g['hi']})/t({g['lo']}) = {g['ratio']:.2f} for a factor "
+                                      f"{g['hi'] / g['lo']:.0f} in N: growth exponent {g['exponent']:.2f}, "
+                                      f"which would give {implied:.1f} for a factor 8"})
+    N8 = 8000 if 8000 in Ns else Ns[-1]
+    e = sN.entries.get("qp_cold", {}).get(N8)
+    if e and e.get("solve_time"):
+        r = e["compile_time"] / e["solve_time"]
+        w = sN.entries.get("qp_warm", {}).get(N8, {})
+        wr = (w["compile_time"] / w["solve_time"]) if w.get("solve_time") else float("nan")
+        targets.append({"name": f"cvxpy compile <= solve at N = {N8}", "measured": r,
+                        "limit": TARGET_COMPILE_OVER_SOLVE, "passed": r <= TARGET_COMPILE_OVER_SOLVE,
+                        "detail": f"cold compile {e['compile_time']:.3f} s / Clarabel solve {e['solve_time']:.3f} s"
+                                  f" = {r:.2f}; warm (cached) compile/solve = {wr:.3f}"})
+    c8 = (closed.get(N8) or {}).get("median")
+    cands = {p: sN.entries[p][N8]["median"] for p in qp_paths if (sN.entries[p].get(N8) or {}).get("median")}
+    if c8 and cands:
+        cheapest = min(cands, key=cands.get)
+        sp = cands[cheapest] / c8
+        targets.append({"name": f"closed form >= {TARGET_SPEEDUP:.0f}x faster than the cheapest QP at N = {N8}",
+                        "measured": sp, "limit": TARGET_SPEEDUP, "passed": sp >= TARGET_SPEEDUP,
+                        "detail": f"cheapest QP/OCP path {cheapest}: {cands[cheapest]:.4f} s; design + simulate "
+                                  f"{c8:.4f} s; ratio {sp:.1f} (all: "
+                                  + ", ".join(f"{p} {t / c8:.1f}x" for p, t in sorted(cands.items())) + ")"})
+    if extra is not None:
+        if "error" in extra:
+            targets.append({"name": f"centered QP at N = {N_100K} within 24 GiB", "measured": None,
+                            "limit": TARGET_100K_BYTES / GIB, "passed": False, "detail": extra["error"]})
+        else:
+            gib = extra["rss_peak_bytes"] / GIB
+            targets.append({"name": f"centered QP at N = {extra['N']} within 24 GiB", "measured": gib,
+                            "limit": TARGET_100K_BYTES / GIB,
+                            "passed": extra["status"] == "optimal" and extra["rss_peak_bytes"] <= TARGET_100K_BYTES,
+                            "detail": f"status {extra['status']}, {extra['time']:.1f} s (compile "
+                                      f"{extra['compile_time']:.1f} s, Clarabel {extra['solve_time']:.1f} s), peak "
+                                      f"RSS {gib:.2f} GiB (process), +{extra['rss_delta_bytes'] / GIB:.2f} GiB "
+                                      f"during the solve, primal residual {extra['primal_residual']:.1e}"})
+    return {"growth": growth, "qp_over_closed": over, "compile_over_solve": cos}, targets
+
+
+# ========================================================================================= output
+def _fmt_t(t):
+    if t is None:
+        return "—"
+    return f"{t * 1e3:.2f} ms" if t < 1 else f"{t:.2f} s"
+
+
+def _fmt_b(b):
+    return "—" if b is None else f"{b / 2 ** 20:.1f}"
+
+
+def table_rows(sw: Sweep):
+    """Rows (path, x, median, runs, py peak MiB, rss delta MiB, extra) of a sweep, for printing and HTML."""
+    rows = []
+    for path in sw.entries:
+        for x in sw.values:
+            e = sw.entries[path].get(x)
+            if e is None:
+                continue
+            extra = []
+            if e.get("compile_time") is not None:
+                extra.append(f"compile {_fmt_t(e['compile_time'])}, solve {_fmt_t(e['solve_time'])}")
+            if e.get("solver_time") is not None:
+                extra.append(f"opti.solve {_fmt_t(e['solver_time'])}")
+            rows.append((path, x, e.get("median"), e.get("runs"), e.get("py_peak_bytes"),
+                         e.get("rss_delta_bytes"), "; ".join(extra)))
+    return rows
+
+
+def format_report(result: dict) -> str:
+    out = []
+    for key in ("sweep_N", "sweep_n"):
+        sw = result[key]
+        out.append(f"\n== {sw['title']} ==")
+        out.append(f"{'path':<16}{sw['axis']:>7}{'median':>12}{'runs':>5}{'py peak MiB':>13}"
+                   f"{'RSS+ MiB':>10}  notes")
+        for path, x, med, runs, pyb, rssd, extra in sw["rows"]:
+            out.append(f"{path:<16}{x:>7}{_fmt_t(med):>12}{runs or 0:>5}{_fmt_b(pyb):>13}{_fmt_b(rssd):>10}  {extra}")
+        reasons = sorted({s["reason"] for s in sw["skipped"]})
+        for r in reasons:
+            out.append(f"  skipped: {r}")
+    ra = result["ratios_raw"]
+    out.append("\n== ratios (measured side by side in this run) ==")
+    for path, g in sorted(ra["growth"].items()):
+        label = "" if g["complete"] else f"  (largest measured pair; exponent {g['exponent']:.2f})"
+        out.append(f"  t({g['hi']})/t({g['lo']}) {path:<16} {g['ratio']:8.2f}{label}")
+    for path, d in sorted(ra["qp_over_closed"].items()):
+        out.append(f"  {path:<16} / closed_form: " + ", ".join(f"N={N}: {v:.1f}" for N, v in sorted(d.items())))
+    for path, d in sorted(ra["compile_over_solve"].items()):
+        out.append(f"  cvxpy compile/solve {path}: " + ", ".join(f"N={N}: {v:.3f}" for N, v in sorted(d.items())))
+    out.append("\n== targets ==")
+    for t in result["targets"]:
+        verdict = {True: "PASS", False: "FAIL", None: "NOT MEASURED"}[t["passed"]]
+        out.append(f"  [{verdict}] {t['name']}: {t['detail']}")
+    return "\n".join(out)
+
+
+def _svg_plot(sw: dict, *, logx: bool) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    byp = {}
+    for path, x, med, *_ in sw["rows"]:
+        if med:
+            byp.setdefault(path, []).append((x, med))
+    for path, pts in byp.items():
+        xs, ts = zip(*sorted(pts))
+        ax.plot(xs, ts, marker="o", label=path, linestyle="--" if path.endswith("_warm") else "-")
+    if byp and sw["axis"] == "N":
+        xs = np.array(sw["values"], float)
+        ax.plot(xs, 1e-3 * xs / xs[0], color="0.6", linewidth=0.8, label="slope 1 (linear)")
+    ax.set_xscale("log" if logx else "linear")
+    ax.set_yscale("log")
+    ax.set_xlabel(sw["axis"])
+    ax.set_ylabel("median time [s]")
+    ax.set_title(sw["title"])
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    return svg[svg.find("<svg"):]
+
+
+def render_html(result: dict) -> str:
+    """Self-contained HTML (inline CSS, inline SVG) of the benchmark result."""
+    e = html.escape
+    parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>lqt_verify performance</title>",
+             "<style>body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+             "table{border-collapse:collapse;margin:1em 0;font-size:13px}td,th{border:1px solid #ccc;"
+             "padding:3px 8px;text-align:right}th{background:#f0f0f0}td.l{text-align:left}"
+             ".PASS{color:#070;font-weight:bold}.FAIL{color:#b00;font-weight:bold}.NM{color:#a60;font-weight:bold}"
+             "code{background:#f5f5f5;padding:0 3px}</style></head><body>",
+             "<h1>lqt_verify — performance (issue 6)</h1>",
+             f"<p>{e(result['meta']['when'])} · {e(result['meta']['machine'])} · python {e(result['meta']['python'])}"
+             f" · mode {e(result['meta']['mode'])}. Times are medians of the stated number of runs after one"
+             " warm-up; each group of paths ran in its own subprocess (peak RSS per case). Absolute times vary"
+             " between machines and with load; the ratios below were measured side by side in one run.</p>",
+             "<h2>Targets</h2><table><tr><th>target</th><th>verdict</th><th class='l'>measured</th></tr>"]
+    for t in result["targets"]:
+        v = {True: "PASS", False: "FAIL", None: "NOT MEASURED"}[t["passed"]]
+        cls = {"PASS": "PASS", "FAIL": "FAIL"}.get(v, "NM")
+        parts.append(f"<tr><td class='l'>{e(t['name'])}</td><td class='{cls}'>{v}</td>"
+                     f"<td class='l'>{e(t['detail'])}</td></tr>")
+    parts.append("</table>")
+    for key, logx in (("sweep_N", True), ("sweep_n", True)):
+        sw = result[key]
+        parts.append(f"<h2>{e(sw['title'])}</h2>")
+        parts.append(_svg_plot(sw, logx=logx))
+        parts.append(f"<table><tr><th>path</th><th>{e(sw['axis'])}</th><th>median</th><th>runs</th>"
+                     "<th>Python peak [MiB]</th><th>RSS growth [MiB]</th><th>notes</th></tr>")
+        for path, x, med, runs, pyb, rssd, extra in sw["rows"]:
+            parts.append(f"<tr><td class='l'>{e(path)}</td><td>{x}</td><td>{e(_fmt_t(med))}</td><td>{runs}</td>"
+                         f"<td>{_fmt_b(pyb)}</td><td>{_fmt_b(rssd)}</td><td class='l'>{e(extra)}</td></tr>")
+        parts.append("</table>")
+        for r in sorted({s["reason"] for s in sw["skipped"]}):
+            parts.append(f"<p><b>skipped:</b> {e(r)}</p>")
+    ra = result.get("ratios_raw") or result["ratios"]
+    parts.append("<h2>Ratios</h2><table><tr><th>quantity</th><th class='l'>value</th></tr>")
+    for path, g in sorted(ra["growth"].items()):
+        lab = "" if g["complete"] else f" (largest measured pair, exponent {g['exponent']:.2f})"
+        parts.append(f"<tr><td class='l'>t({g['hi']})/t({g['lo']}) {e(path)}</td>"
+                     f"<td class='l'>{g['ratio']:.2f}{e(lab)}</td></tr>")
+    for path, d in sorted(ra["qp_over_closed"].items()):
+        parts.append(f"<tr><td class='l'>{e(path)} / closed_form</td><td class='l'>"
+                     + e(", ".join(f"N={N}: {v:.1f}" for N, v in sorted(d.items()))) + "</td></tr>")
+    for path, d in sorted(ra["compile_over_solve"].items()):
+        parts.append(f"<tr><td class='l'>cvxpy compile / solve, {e(path)}</td><td class='l'>"
+                     + e(", ".join(f"N={N}: {v:.3f}" for N, v in sorted(d.items()))) + "</td></tr>")
+    parts.append("</table>")
+    x = result.get("qp_100k")
+    if x:
+        parts.append("<h2>Centered QP at N = 100 000</h2><pre>" + e(json.dumps(x, indent=1)) + "</pre>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def _sweep_dict(sw: Sweep, title: str) -> dict:
+    return {"axis": sw.axis, "values": list(sw.values), "title": title,
+            "entries": {p: {str(x): e for x, e in d.items()} for p, d in sw.entries.items()},
+            "rows": table_rows(sw), "skipped": sw.skipped}
+
+
+def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k: bool = False,
+                   budget: float = DEFAULT_BUDGET, isolate: bool = True, Ns=None, dims=None, N_dims=None,
+                   runs_fast: int = RUNS_FAST, runs_solver: int = RUNS_SOLVER, log=print) -> dict:
+    """Run both sweeps (and the N = 100 000 QP) and return the JSON-serializable result.
+
+    Parameters
+    ----------
+    quick : bool
+        Small sweep (N ∈ {50, 100}, n ∈ {4, 10} at N = 50), no 100k case.
+    solvers : sequence of str
+        CasADi plugins to benchmark (``lqt_verify.ocp.available_solvers()`` filters them).
+    skip_100k : bool
+        Skip the N = 100 000 QP.
+    budget : float
+        Seconds a single CasADi cold build may be predicted to take (see :func:`run_sweep`).
+    isolate : bool
+        One subprocess per case (clean peak RSS); ``False`` runs in-process (smoke tests).
+    Ns, dims, N_dims : optional overrides of the sweeps.
+    runs_fast, runs_solver : int
+        Timed repetitions of the closed-form paths and of the solver paths (median reported).
+    """
+    from lqt_verify.ocp import available_solvers
+
+    avail = available_solvers()
+    solvers = [s for s in solvers if s in avail]
+    groups = ["fast", "qp"] + [f"ocp-{s}" for s in solvers]
+    Ns = tuple(Ns or (N_SWEEP_QUICK if quick else N_SWEEP))
+    dims = tuple(dims or (DIMS_QUICK if quick else DIMS))
+    N_dims = int(N_dims or (N_SWEEP_N_QUICK if quick else N_SWEEP_N))
+    t0 = time.perf_counter()
+    log(f"sweep over N (quadrotor, n = 10, m = 4), groups {groups}")
+    kw = dict(groups=groups, budget=budget, isolate=isolate, runs_fast=runs_fast, runs_solver=runs_solver, log=log)
+    sN = run_sweep("N", Ns, kind="quadrotor", fixed=10, **kw)
+    log(f"sweep over n (random systems, m = 4, N = {N_dims})")
+    sn = run_sweep("n", dims, kind="random", fixed=N_dims, **kw)
+    extra = None
+    if not (quick or skip_100k):
+        log(f"centered QP at N = {N_100K} (subprocess)")
+        extra = run_isolated({"group": "qp100k", "N": N_100K}, isolate=isolate, timeout=3600)
+    ratios, targets = ratios_and_targets(sN, extra)
+    return {
+        "meta": {"when": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": f"{platform.machine()}, "
+                 f"{os.cpu_count()} cores, {platform.platform()}", "python": platform.python_version(),
+                 "mode": "quick" if quick else "full", "solvers": solvers, "budget_s": budget,
+                 "isolated": isolate, "total_wall_s": time.perf_counter() - t0,
+                 "runs": {"fast": runs_fast, "solver": runs_solver}},
+        "sweep_N": _sweep_dict(sN, "time vs N — quadrotor (n = 10, m = 4, r = 4)"),
+        "sweep_n": _sweep_dict(sn, f"time vs n — random systems (m = 4, r = min(4, n), N = {N_dims})"),
+        "qp_100k": extra,
+        "ratios": {"growth": ratios["growth"],
+                   "qp_over_closed": {p: {str(k): v for k, v in d.items()} for p, d in ratios["qp_over_closed"].items()},
+                   "compile_over_solve": {p: {str(k): v for k, v in d.items()}
+                                          for p, d in ratios["compile_over_solve"].items()}},
+        "ratios_raw": ratios,
+        "targets": targets,
+    }
+
+
+def write_outputs(result: dict, out_dir: str) -> tuple[str, str]:
+    """Write ``out_dir/benchmarks/results.json`` and ``out_dir/reports/performance.html``; return both paths."""
+    jpath = os.path.join(out_dir, "benchmarks", "results.json")
+    hpath = os.path.join(out_dir, "reports", "performance.html")
+    os.makedirs(os.path.dirname(jpath), exist_ok=True)
+    os.makedirs(os.path.dirname(hpath), exist_ok=True)
+    data = {k: v for k, v in result.items() if k != "ratios_raw"}
+    with open(jpath, "w", encoding="utf-8") as f:
+        json.dump(data, f, indent=1, default=float)
+    with open(hpath, "w", encoding="utf-8") as f:
+        f.write(render_html(result))
+    return jpath, hpath
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sweep for a smoke run")
+    ap.add_argument("--out", default=REPO, help="output root (benchmarks/results.json, reports/performance.html)")
+    ap.add_argument("--skip-100k", action="store_true", help="skip the centered QP at N = 100 000")
+    ap.add_argument("--solvers", default="osqp,hpipm", help="CasADi plugins, comma separated")
+    ap.add_argument("--budget", type=float, default=DEFAULT_BUDGET,
+                    help="seconds a CasADi cold build may be predicted to take before larger cases are skipped")
+    ap.add_argument("--in-process", action="store_true", help="no subprocess per case (RSS not per case)")
+    ap.add_argument("--case", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.case:
+        spec = json.loads(a.case)
+        res = measure_100k(int(spec["N"])) if spec["group"] == "qp100k" else measure_group(spec)
+        sys.stdout.write(json.dumps(res, default=float) + "\n")
+        return 0
+    result = run_benchmarks(quick=a.quick, solvers=tuple(s for s in a.solvers.split(",") if s),
+                            skip_100k=a.skip_100k, budget=a.budget, isolate=not a.in_process)
+    print(format_report(result))
+    j, h = write_outputs(result, a.out)
+    print(f"\nwrote {j}\nwrote {h}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, REPO)
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""Smoke test of benchmarks/run.py (issue 6): the script's functions run on a tiny sweep.
+
+No timing assertions: timing targets belong to the benchmark output, not to tests. What is
+checked is that every path produced a measurement, that the ratios and targets are computed from
+those measurements, and that the JSON and the self-contained HTML are written.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+
+_RUN = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks", "run.py")
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("lqt_benchmarks_run", _RUN)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look their module up in sys.modules
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def result(bench):
+    # tiny sweep, in-process (no subprocess per case), one CasADi plugin: about a second
+    return bench.run_benchmarks(quick=True, solvers=("osqp",), isolate=False, Ns=(20, 40), dims=(4,),
+                                N_dims=20, runs_fast=2, runs_solver=2, log=lambda *a, **k: None)
+
+
+def test_every_path_measured_at_every_horizon(bench, result):
+    entries = result["sweep_N"]["entries"]
+    expected = set(bench.FAST_PATHS) | set(bench.QP_PATHS) | {"ocp_osqp_cold", "ocp_osqp_warm"}
+    assert set(entries) == expected
+    for path, by_N in entries.items():
+        assert set(by_N) == {"20", "40"}, path
+        for e in by_N.values():
+            assert e["median"] > 0 and len(e["times"]) == e["runs"] >= 1
+    assert result["sweep_n"]["entries"]["simulate"]["4"]["median"] > 0
+
+
+def test_qp_cold_then_warm_uses_the_cache(result):
+    e = result["sweep_N"]["entries"]
+    assert not any(e["qp_cold"]["40"]["cached"])  # every cold run recompiled
+    assert all(e["qp_warm"]["40"]["cached"])  # every warm run re-used the compiled problem
+    assert e["qp_cold"]["40"]["status"] == "optimal"
+
+
+def test_ratios_and_targets_follow_from_the_measurements(result):
+    raw = result["ratios_raw"]
+    e = result["sweep_N"]["entries"]
+    g = raw["growth"]["simulate"]
+    np.testing.assert_allclose(g["ratio"], e["simulate"]["40"]["median"] / e["simulate"]["20"]["median"],
+                               rtol=1e-12)
+    np.testing.assert_allclose(raw["qp_over_closed"]["qp_warm"][40],
+                               e["qp_warm"]["40"]["median"] / e["closed_form"]["40"]["median"], rtol=1e-12)
+    names = [t["name"] for t in result["targets"]]
+    assert any(n.startswith("cvxpy compile") for n in names)
+    assert any(n.startswith("closed form") for n in names)
+    for t in result["targets"]:
+        if t["measured"] is not None and t["passed"] is not None and t["name"].startswith("linear growth"):
+            assert t["passed"] == (t["measured"] <= t["limit"])
+
+
+def test_outputs_written(bench, result, tmp_path):
+    jpath, hpath = bench.write_outputs(result, str(tmp_path))
+    with open(jpath, encoding="utf-8") as f:
+        data = json.load(f)
+    assert data["meta"]["mode"] == "quick" and data["targets"]
+    with open(hpath, encoding="utf-8") as f:
+        page = f.read()
+    assert page.count("<svg") == 2 and "<script" not in page and "http" not in page.split("<svg")[0]
+
+
+def test_random_problem_is_seeded_and_stabilizable(bench):
+    from lqt_verify.design import design
+
+    a, b = bench.random_problem(6), bench.random_problem(6)
+    np.testing.assert_array_equal(a.A, b.A)
+    tr = design(a)
+    assert tr.certificates.spectral_radius < 1 < max(abs(np.linalg.eigvals(a.A)))
