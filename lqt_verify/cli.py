@@ -63,7 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("report", help="write HTML + JSON reports and index.html",
                         description="Write one self-contained HTML report and one JSON file per model, and "
-                                    "index.html. Exit codes as for `check`.")
+                                    "index.html. Exit code 0 when every report was written (refutations are results), 1 when a "
+                                    "check ended in error or a model failed as a whole, 2 for bad input.")
     what = pr.add_mutually_exclusive_group()
     what.add_argument("--all", action="store_true", help="every built-in variant (the default)")
     what.add_argument("--variant", nargs="+", metavar="NAME", help="built-in variants")
@@ -223,8 +224,10 @@ def _cmd_report(args, out, argv) -> int:
     print(f"wrote {len(summaries)} report(s) and {index} in {seconds:.1f} s", file=out)
     if bad:
         print(f"models that failed as a whole: {', '.join(bad)}", file=out)
-    verdicts = [v for s in summaries for v in s.verdicts.values()] + [ERROR for _ in bad]
-    return _exit_code(verdicts)
+    # a refutation is a result that the report records, not a failure to report: only checks that could not
+    # run (error) or models that failed as a whole make `report` exit 1 (`check` gates on refutations too)
+    errors = [v for s in summaries for v in s.verdicts.values() if v == ERROR] + [ERROR for _ in bad]
+    return EXIT_FAILED if errors else EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:

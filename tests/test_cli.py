@@ -157,6 +157,12 @@ def test_report_subcommand(capsys, tmp_path, fixture_checks):
     assert code == 1
     data = json.loads((out_dir / "double-integrator.json").read_text())
     assert [r["verdict"] for r in data["results"]] == ["confirmed", "error"]
+    # a refutation is recorded in the report, and `report` still succeeds (unlike `check`)
+    code, out, _ = _run(capsys, "report", "--variant", "double-integrator", "--out", str(out_dir), "--only",
+                        "cli.dare", "cli.refuted", "--jobs", "1")
+    assert code == 0
+    data = json.loads((out_dir / "double-integrator.json").read_text())
+    assert [r["verdict"] for r in data["results"]] == ["confirmed", "refuted"]
 
 
 def test_report_all_selects_every_variant(capsys, tmp_path, monkeypatch):
