@@ -15,7 +15,7 @@ import numpy as np
 
 from lqt_verify import design, simulate
 from lqt_verify import tolerances as tol
-from lqt_verify.costs import two_norm_trapezoid
+from lqt_verify.checks import run_check
 from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 from lqt_verify.references import constant
 
@@ -38,16 +38,13 @@ def main(argv=None) -> int:
     a, b = simulate(p, tr, ref, x, law="preview"), simulate(p, tr, ref, x, law="extrapolation")
     pr.step("constant reference: u(15) = u(17)", a.u[-1], b.u[-1], float(np.max(np.abs(a.u - b.u))),
             tol.ROUNDOFF_RTOL * 10 * tol.scale(a.u))
-    dt = p.dt or 1.0
-    for name, ref in var.references.items():
-        a, b = simulate(p, tr, ref, x, law="preview"), simulate(p, tr, ref, x, law="extrapolation")
-        ea, eb = float(np.sum(two_norm_trapezoid(a.u, dt) ** 2)), float(np.sum(two_norm_trapezoid(b.u, dt) ** 2))
-        na, nb = float(np.linalg.norm(two_norm_trapezoid(a.e, dt))), float(np.linalg.norm(two_norm_trapezoid(b.e, dt)))
-        pr.step(f"reference '{name}': input energy (17)/(15) and tracking-error norm (17)/(15)",
-                ea and eb / ea, nb / max(na, 1e-300), None, None)
-    return pr.verdict("confirmed" if pr.failed == 0 else "refuted",
-                      "Energy and error ratios are printed per reference; 'smooth' vs 'step-like' is the reader's "
-                      "call — compare the step with the ramp_then_hold and sinusoid rows.")
+    # the energy claims, measured by the registered check (same numbers as the report)
+    res = run_check("extrapolation_energy", var)
+    for m in res.measurements:
+        pr.step(m.name + f"  [{m.note}]", m.value, None, m.value, m.tolerance, holds=m.passed)
+    algebra_ok = pr.failed == sum(1 for m in res.measurements if m.passed is False)
+    verdict = res.verdict if algebra_ok else "refuted"
+    return pr.verdict(verdict, res.reason if algebra_ok else "the algebra of (17) or the constant case failed")
 
 
 if __name__ == "__main__":
