@@ -538,9 +538,9 @@ def format_report(result: dict) -> str:
         sw = result[key]
         out.append(f"\n== {sw['title']} ==")
         out.append(f"{'path':<16}{sw['axis']:>7}{'median':>12}{'runs':>5}{'py peak MiB':>13}"
-                   f"{'RSS+ MiB':>10}  notes")
+                   f"{'grpRSS+MiB':>11}  notes")
         for path, x, med, runs, pyb, rssd, extra in sw["rows"]:
-            out.append(f"{path:<16}{x:>7}{_fmt_t(med):>12}{runs or 0:>5}{_fmt_b(pyb):>13}{_fmt_b(rssd):>10}  {extra}")
+            out.append(f"{path:<16}{x:>7}{_fmt_t(med):>12}{runs or 0:>5}{_fmt_b(pyb):>13}{_fmt_b(rssd):>11}  {extra}")
         reasons = sorted({s["reason"] for s in sw["skipped"]})
         for r in reasons:
             out.append(f"  skipped: {r}")
@@ -618,7 +618,7 @@ def render_html(result: dict) -> str:
         parts.append(f"<h2>{e(sw['title'])}</h2>")
         parts.append(_svg_plot(sw, logx=logx))
         parts.append(f"<table><tr><th>path</th><th>{e(sw['axis'])}</th><th>median</th><th>runs</th>"
-                     "<th>Python peak [MiB]</th><th>RSS growth [MiB]</th><th>notes</th></tr>")
+                     "<th>Python peak [MiB]</th><th>RSS growth of the group [MiB]</th><th>notes</th></tr>")
         for path, x, med, runs, pyb, rssd, extra in sw["rows"]:
             parts.append(f"<tr><td class='l'>{e(path)}</td><td>{x}</td><td>{e(_fmt_t(med))}</td><td>{runs}</td>"
                          f"<td>{_fmt_b(pyb)}</td><td>{_fmt_b(rssd)}</td><td class='l'>{e(extra)}</td></tr>")
