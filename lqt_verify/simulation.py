@@ -13,7 +13,7 @@ from .estimation import Estimator
 from .problem import TrackingProblem
 from .references import as_reference
 
-__all__ = ["Trajectory", "simulate", "LAWS"]
+__all__ = ["Trajectory", "simulate", "propagate", "LAWS"]
 
 LAWS = ("preview", "extrapolation")
 
@@ -50,6 +50,39 @@ class Trajectory:
     def estimation_error(self) -> np.ndarray | None:
         """x^e_k = x̂_k − x_k of (24)."""
         return None if self.xhat is None else self.xhat - self.x
+
+
+def propagate(phi, drive, x0) -> np.ndarray:
+    """States of :math:`x_{k+1} = \\varphi x_k + d_k`, k = 0 … K−1, for the rows :math:`d_k` of ``drive``.
+
+    Computed in the complex Schur basis :math:`\\varphi = Z T Z^H` (unitary, so backward stable): with
+    :math:`z = Z^H x` the last component is a scalar first-order recursion, and each earlier one is a scalar
+    recursion driven by the components already computed,
+    :math:`z_i(k+1) = T_{ii} z_i(k) + (Z^H d_k)_i + \\sum_{j>i} T_{ij} z_j(k)`,
+    which :func:`scipy.signal.lfilter` evaluates in compiled code. Cost O(n² K) without a Python loop over k;
+    the result equals the step-by-step recursion to round-off. Returns an array of shape (K + 1, n).
+    """
+    from scipy.linalg import schur
+    from scipy.signal import lfilter
+
+    phi = np.asarray(phi, dtype=float)
+    drive = np.asarray(drive, dtype=float)
+    K, n = drive.shape
+    out = np.empty((K + 1, n))
+    out[0] = x0
+    if K == 0:
+        return out
+    T, Z = schur(phi, output="complex")
+    h = drive @ Z.conj()  # rows (Z^H d_k)^T
+    z0 = Z.conj().T @ np.asarray(x0, dtype=float)
+    z = np.empty((K + 1, n), dtype=complex, order="F")  # z[k] = Z^H x_k; columns contiguous for the filters
+    z[0] = z0
+    for i in range(n - 1, -1, -1):
+        d = h[:, i] + z[:K, i + 1:] @ T[i, i + 1:]
+        lam = T[i, i]
+        z[1:, i] = lfilter([1.0], [1.0, -lam], d, zi=np.array([lam * z0[i]]))[0]
+    out[1:] = (z[1:] @ Z.T).real
+    return out
 
 
 def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: str = "preview",
@@ -101,9 +134,8 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
         ff = ref[:K] @ KS.T + ref[1:K + 1] @ (KQ - 2 * KS).T
     xhat = y = None
     if estimator is None:
-        for k in range(K):
-            u[k] = -Kx @ x[k] + ff[k]
-            x[k + 1] = A @ x[k] + B @ u[k]
+        x[:] = propagate(tracker.phi, ff @ B.T, x0)
+        u[:] = -x[:K] @ Kx.T + ff
     else:
         C, L = estimator.C, estimator.L
         p = C.shape[0]

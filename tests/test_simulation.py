@@ -209,3 +209,21 @@ def test_noisy_simulation_is_seeded_and_gain_validation():
         estimator_from_gain(p, np.zeros((2, 1)))  # L = 0 leaves the double integrator's modes at 1
     with pytest.raises(ShapeError, match=r"xhat0: expected shape \(2,\)"):
         simulate(p, t, ref, np.zeros(2), estimator=est, xhat0=np.zeros(3))
+
+
+def test_propagate_equals_the_step_by_step_recursion():
+    """The Schur/lfilter propagation used by simulate() vs the plain loop x_{k+1} = φ x_k + d_k."""
+    from lqt_verify.simulation import propagate
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 5, 9):
+        # a non-normal stable φ with a repeated eigenvalue block and complex pairs
+        phi = 0.9 * np.linalg.qr(rng.standard_normal((n, n)))[0] + np.triu(rng.standard_normal((n, n)), 1) * 0.3
+        phi /= max(1.0, 1.05 * np.max(np.abs(np.linalg.eigvals(phi))))
+        d = rng.standard_normal((300, n))
+        x0 = rng.standard_normal(n)
+        ref = np.empty((301, n))
+        ref[0] = x0
+        for k in range(300):
+            ref[k + 1] = phi @ ref[k] + d[k]
+        assert_allclose(propagate(phi, d, x0), ref, rtol=tol.FORMULA_RTOL, atol=tol.FORMULA_RTOL * np.abs(ref).max())
