@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from . import _validate as v
 from .costs import tracking_cost
@@ -82,20 +81,23 @@ def finite_horizon(problem: TrackingProblem, reference, x0) -> FiniteHorizonSolu
     P = np.empty((N + 1, n, n))
     SR = np.empty((N + 1, n))
     K = np.empty((N, m, n))
-    RB = np.empty((N, m, n))
+    vff = np.empty((N, m))
+    Qxt = xt @ Q.T  # rows Q x̃_k
+    BT = B.T
     P[N] = Q
-    SR[N] = Q @ xt[N]
+    SR[N] = Qxt[N]
     for k in range(N - 1, -1, -1):
         Pk1 = P[k + 1]
-        G = R + B.T @ Pk1 @ B
-        cf = sla.cho_factor(G)
-        K[k] = sla.cho_solve(cf, B.T @ Pk1 @ A)
-        RB[k] = sla.cho_solve(cf, B.T)
+        BtP = BT @ Pk1
+        G = R + BtP @ B
+        # one solve with G = R + BᵀP_{k+1}B (m × m, positive definite) for K_{x_k} and G⁻¹BᵀSR_{k+1}
+        sol = np.linalg.solve(G, np.column_stack([BtP @ A, BT @ SR[k + 1]]))
+        K[k] = sol[:, :n]
+        vff[k] = sol[:, n]
         phi = A - B @ K[k]
         Pk = Q + A.T @ Pk1 @ phi
         P[k] = 0.5 * (Pk + Pk.T)
-        SR[k] = Q @ xt[k] + phi.T @ SR[k + 1]
-    vff = np.einsum("kmn,kn->km", RB, SR[1:])
+        SR[k] = Qxt[k] + phi.T @ SR[k + 1]
     x = np.empty((N + 1, n))
     u = np.empty((N, m))
     x[0] = x0
