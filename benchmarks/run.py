@@ -12,8 +12,8 @@ Paths (each one the public function of its module, timed with :func:`time.perf_c
 ``qp_warm``         the same compiled problem re-solved with another x0 (cvxpy Parameters)
 ``ocp_<s>_cold``    :func:`lqt_verify.ocp.solve_finite_horizon_ocp` with ``solver=s``: builds the
                     CasADi ``Opti`` and solves once (CasADi's plugin set-up included)
-``ocp_<s>_warm``    the same ``Opti`` re-solved with another x0 (``ocp._OCP`` — no public
-                    re-solve API exists; see README)
+``ocp_<s>_warm``    the same :class:`lqt_verify.ocp.FiniteHorizonOCP` re-solved with another x0 (no
+                    plugin set-up)
 ==================  ==========================================================================
 
 Sweeps: N ∈ {500, …, 16000} on the ``quadrotor`` variant (n = 10, m = 4, r = 4, the paper's size) and
@@ -257,26 +257,23 @@ def _run_group(group, problem, x0, x0b, r_inf, N, runs, cold_runs, trace, out):
 
         solver = group[4:]
         ref = constant(N + 1, r_inf, r=problem.r)
-        builder = getattr(ocp, "_OCP", None)
         ts = []
         o = None
         for i in range(max(1, cold_runs)):
             t0 = time.perf_counter()
-            if i == 0 and builder is not None:
-                # exactly the body of solve_finite_horizon_ocp (build + one solve), keeping the object
-                # so that the warm re-solves below do not pay the build a second time
-                o = builder(problem, N, solver, None, None)
+            if i == 0:
+                # build + one solve, exactly what solve_finite_horizon_ocp does, keeping the object so that
+                # the warm re-solves below do not pay the plugin set-up a second time
+                o = ocp.FiniteHorizonOCP(problem, N, solver=solver)
                 r0 = o.solve(ref, x0)
             else:
                 r0 = ocp.solve_finite_horizon_ocp(problem, ref, x0, solver=solver)
             ts.append(time.perf_counter() - t0)
+            if not r0.setup_included:  # a cold run must include the plugin set-up
+                raise RuntimeError(f"ocp_{solver}_cold: the timed solve did not include the plugin set-up")
         out[f"ocp_{solver}_cold"] = {"times": ts, "median": _median(ts), "runs": len(ts),
                                      "solver_time": r0.solve_time, "primal_residual": r0.primal_residual,
                                      "status": str(r0.return_status), "py_peak_bytes": None}
-        if o is None:  # no way to re-solve a built Opti
-            out[f"ocp_{solver}_warm"] = {"times": [], "median": None, "runs": 0,
-                                         "note": "lqt_verify.ocp has no re-solvable OCP object"}
-            return
         res, ts = [], []
         for i in range(runs):
             xa = x0b if i % 2 == 0 else x0

@@ -15,7 +15,7 @@ solver       kind    formulation used
                      pass OSQP's iteration count on), so :attr:`OCPResult.iterations` is ``None``; that it
                      ran is shown by OSQP's own status ``"solved"``.
 ``hpipm``    conic   Riccati-structured interior point. Needs the stage-wise layout ``u0 x1 u1 x2 … xN`` with
-                     the gap constraints in stage order (automatic structure detection); ``x0`` is *eliminated*
+                     the gap constraints in stage order (structure N, nx, nu, ng stated to the plugin); ``x0`` is *eliminated*
                      (a parameter), because the plugin turns every free variable into a box ``±inf`` with
                      ``inf = 1e8`` and an equality ``x0 = a`` would be a further pair of inequalities. With
                      those artificial boxes HPIPM's inequality/complementarity residuals stall (status 1 = max.
@@ -34,6 +34,11 @@ the plugin's own status is its success status (``"solved"``, ``0``, ``"Solve_Suc
 :data:`lqt_verify.tolerances.OCP_PRIMAL_RTOL`. (A reduced-gradient stationarity certificate was tried and
 dropped: computed by the backward adjoint recursion it is ill-conditioned — 2.5e-3 on the quadrotor and 1.0 on
 darex-13 at the *exact* optimum of (7) — so accuracy is established by the comparison with (7) instead.)
+
+:class:`FiniteHorizonOCP` builds the ``Opti`` once for (problem, N, solver) and re-solves it for any x0 and
+reference (both are ``opti.parameter``); :func:`solve_finite_horizon_ocp` is a build plus one solve. CasADi sets
+the plugin up inside the first solve, and for hpipm/fatrop that set-up is quadratic in N inside the plugin's
+C++ ``init`` (see :class:`FiniteHorizonOCP`), so many solves at one horizon should share one object.
 """
 
 from __future__ import annotations
@@ -54,7 +59,7 @@ from .finite_horizon import finite_horizon
 from .problem import TrackingProblem
 from .references import as_reference
 
-__all__ = ["SOLVERS", "RICCATI_SOLVERS", "OCPResult", "StructureTestResult", "available_solvers",
+__all__ = ["SOLVERS", "RICCATI_SOLVERS", "FiniteHorizonOCP", "OCPResult", "StructureTestResult", "available_solvers",
            "solver_tolerance", "solve_finite_horizon_ocp", "structure_test", "primal_residual"]
 
 #: all solver plugins this module knows how to drive
@@ -174,7 +179,8 @@ class OCPResult:
     iterations: int | None
     """iteration count reported by the plugin; ``None`` when the plugin reports none (osqp: −1)"""
     solve_time: float
-    """wall time of ``opti.solve()`` in seconds (includes CasADi's set-up of the solver on first call)"""
+    """wall time of ``opti.solve()`` in seconds (includes CasADi's set-up of the plugin when
+    :attr:`setup_included`)"""
     primal_residual: float
     """relative dynamics/initial-state residual of (x, u), computed by us (:func:`primal_residual`)"""
     solver_objective: float
@@ -182,6 +188,9 @@ class OCPResult:
     tolerance: float
     """the relative tolerance of this solver (:func:`solver_tolerance`)"""
     stats: dict = field(default_factory=dict)
+    setup_included: bool = False
+    """true for the first solve of a :class:`FiniteHorizonOCP` (every :func:`solve_finite_horizon_ocp` call):
+    :attr:`solve_time` then includes CasADi's set-up of the plugin, quadratic in N for hpipm/fatrop"""
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,13 +245,75 @@ def primal_residual(problem: TrackingProblem, x, u, x0) -> float:
 
 
 # ------------------------------------------------------------------------------------------ builder
-class _OCP:
-    """An Opti instance for (problem, N, solver); the reference and x0 are parameters, so it can be re-solved."""
+def _structure_options(solver: str, n: int, m: int, N: int) -> dict:
+    """The stage structure of our layout, stated to the Riccati plugin instead of letting it detect it.
 
-    def __init__(self, problem: TrackingProblem, N: int, solver: str, options: dict | None, max_iter: int | None):
+    hpipm (layout ``u0 x1 u1 … xN``, x0 eliminated): nx = (0, n, …, n), nu = (m, …, m, 0), ng = 0. Stating
+    it makes the plugin *assert* that the sparsity of the QP fits this structure (it raises otherwise), where
+    the automatic detection would guess. It does not change the set-up time (measured: 3.72 s automatic,
+    3.70 s stated at N = 1000 on the quadrotor); that cost is quadratic in N inside the plugin (see
+    :class:`FiniteHorizonOCP`). fatrop keeps ``structure_detection = "auto"``.
+    """
+    if solver == "hpipm":
+        return {"N": int(N), "nx": [0] + [int(n)] * N, "nu": [int(m)] * N + [0], "ng": [0] * (N + 1)}
+    return {}
+
+
+class FiniteHorizonOCP:
+    """The finite-horizon OCP (3) for one (problem, N, solver), built once and re-solvable.
+
+    The initial state a and the reference r_0 … r_N are CasADi ``opti.parameter`` objects, so one build serves any
+    number of :meth:`solve` calls with different x0 and references; only the first call pays CasADi's set-up
+    of the solver plugin (done lazily inside the first ``opti.solve()``).
+
+    Set-up cost (CasADi 3.8.2 wheel, quadrotor n = 10, m = 4): for the Riccati plugins it grows
+    quadratically in N, and this cannot be changed by options: ``HpipmInterface::init`` (and
+    ``FatropInterface::init``, the same code) builds each of its ~20 block sparsity patterns (A, B, C, D, I,
+    Q, S, R and the vector blocks) by N successive sub-matrix assignments into one growing ``DM``, every
+    assignment rebuilding the O(nnz) pattern — O(N²) in total. Measured with ``casadi.conic`` on the bare
+    QP sparsity (no ``Opti``): hpipm 0.70 s / 4.66 s at N = 500 / 1000 with automatic structure detection,
+    0.92 s / 3.24 s with N, nx, nu, ng stated; fatrop 0.54 / 3.37 s ("auto") and 0.63 / 2.97 s ("manual").
+    The same N block assignments replayed in Python take 0.11, 0.30, 1.44 s at N = 500, 1000, 2000 for
+    the B blocks alone. The solve itself (HPIPM's ``t_wall_solver``) is linear and small. Hence: build once,
+    solve many times.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+    N : int
+        Horizon (the reference of :meth:`solve` has N + 1 rows r_0 … r_N), N >= 1.
+    solver : {"osqp", "hpipm", "fatrop", "ipopt", "qpoases"}
+        CasADi plugin (see the module docstring for the formulation used with each).
+    options : dict, optional
+        Extra plugin options, merged (one level deep) over our defaults.
+    max_iter : int, optional
+        Iteration limit in the plugin's own option (see :func:`solve_finite_horizon_ocp`).
+
+    Attributes
+    ----------
+    build_time : float
+        Wall time of building the ``Opti`` (symbolic cost (3), constraints (1)); the plugin set-up is not in
+        it but in the first :meth:`solve` (``OCPResult.setup_included``).
+    n_solves : int
+        Number of :meth:`solve` calls that reached the solver.
+
+    Raises
+    ------
+    InputError
+        Unknown solver, problem not a TrackingProblem, N not an integer >= 1.
+    """
+
+    def __init__(self, problem: TrackingProblem, N: int, *, solver: str = "osqp", options: dict | None = None,
+                 max_iter: int | None = None):
         import casadi as ca
 
         _check_solver(solver)
+        if not isinstance(problem, TrackingProblem):
+            raise InputError(f"problem: expected a TrackingProblem, found {type(problem).__name__}")
+        if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
+            raise InputError(f"N: expected an integer >= 1, found {N!r}")
+        N = int(N)
+        t0 = time.perf_counter()
         self.problem, self.N, self.solver = problem, N, solver
         n, m, r = problem.n, problem.m, problem.r
         layout = _LAYOUT[solver]
@@ -272,18 +343,52 @@ class _OCP:
             opti.subject_to(X[:, 0] == a)  # stage 0 first (fatrop: constraints ordered by stage)
         # all gap constraints as one matrix equation; column-major order = stage order
         opti.subject_to(X[:, 1:] == A @ X[:, :-1] + B @ U)
-        opts = _merge(_default_options(solver, max_iter), options)
+        opts = _merge(_merge(_default_options(solver, max_iter), _structure_options(solver, n, m, N)), options)
         opts["error_on_fail"] = False
         if solver in ("osqp", "hpipm", "qpoases"):
             opts.setdefault("print_time", False)
         opti.solver(solver, opts)
         self.opti, self.X, self.U, self.a, self.Rf, self.J = opti, X, U, a, Rf, J
+        self.build_time = time.perf_counter() - t0
+        self.n_solves = 0
 
-    def solve(self, reference: np.ndarray, x0: np.ndarray) -> OCPResult:
-        import casadi as ca  # noqa: F401
+    def __repr__(self) -> str:
+        return (f"FiniteHorizonOCP(problem={self.problem.name!r}, N={self.N}, solver={self.solver!r}, "
+                f"n_solves={self.n_solves})")
 
+    def solve(self, reference, x0) -> OCPResult:
+        """Solve (3) s.t. (1), x_0 = a for this reference and initial state (see :func:`solve_finite_horizon_ocp`).
+
+        Parameters
+        ----------
+        reference : (N + 1, r) array_like
+            Rows r_0 … r_N (N fixed at construction).
+        x0 : (n,) array_like
+            Initial state a.
+
+        Returns
+        -------
+        OCPResult
+            ``setup_included`` is true on the first call (its ``solve_time`` includes the plugin set-up).
+
+        Raises
+        ------
+        ShapeError
+            Reference not of N + 1 rows of length r, or x0 not of length n.
+        SolverError
+            The plugin reports failure or a non-success status (``.status`` carries it), or our primal
+            residual exceeds ``OCP_PRIMAL_RTOL`` (inaccurate solution).
+        """
+        ref, a0 = _inputs(self.problem, reference, x0)
+        if ref.shape[0] != self.N + 1:
+            raise ShapeError(f"reference: expected {self.N + 1} rows (r_0 … r_N with N = {self.N}, fixed when "
+                             f"the OCP was built), found {ref.shape[0]}")
+        return self._solve(ref, a0)
+
+    def _solve(self, reference: np.ndarray, x0: np.ndarray) -> OCPResult:
         opti, problem, N, solver = self.opti, self.problem, self.N, self.solver
         backend = f"casadi-{solver}"
+        first = self.n_solves == 0
         opti.set_value(self.a, x0)
         opti.set_value(self.Rf, reference.T)
         failure = None
@@ -301,6 +406,7 @@ class _OCP:
         except RuntimeError:
             raise SolverError(f"{backend}: the solver did not run ({failure})", backend=backend,
                               status=None) from None
+        self.n_solves += 1
         status = stats.get("return_status")
         success = bool(stats.get("success", False))
         it = stats.get("iter_count")
@@ -322,7 +428,7 @@ class _OCP:
                 and k != "iterations"}
         return OCPResult(x=x, u=u, cost=tracking_cost(problem, x, u, reference), solver=solver, success=success,
                          return_status=status, iterations=iterations, solve_time=t, primal_residual=pres,
-                         solver_objective=obj, tolerance=tolerance, stats=keep)
+                         solver_objective=obj, tolerance=tolerance, stats=keep, setup_included=first)
 
 
 def _inputs(problem: TrackingProblem, reference, x0):
@@ -378,7 +484,8 @@ def solve_finite_horizon_ocp(problem: TrackingProblem, reference, x0, *, solver:
     """
     _check_solver(solver)
     ref, a = _inputs(problem, reference, x0)
-    return _OCP(problem, ref.shape[0] - 1, solver, options, max_iter).solve(ref, a)
+    return FiniteHorizonOCP(problem, ref.shape[0] - 1, solver=solver, options=options,
+                            max_iter=max_iter)._solve(ref, a)
 
 
 _AVAILABLE: list[str] | None = None
@@ -453,9 +560,9 @@ def structure_test(problem: TrackingProblem, reference_a, reference_b, x0, *, k:
     if differ[0] <= k + 2:
         raise InputError(f"reference_b: expected equal to reference_a up to index k + 2 = {k + 2}, "
                          f"found a difference at index {differ[0]}")
-    ocp = _OCP(problem, N, solver, options, None)
-    sa = ocp.solve(ra, a)
-    sb = ocp.solve(rb, a)
+    ocp = FiniteHorizonOCP(problem, N, solver=solver, options=options)  # one build, two solves
+    sa = ocp._solve(ra, a)
+    sb = ocp._solve(rb, a)
     fa = finite_horizon(problem, ra, a)
     fb = finite_horizon(problem, rb, a)
     Kk = fa.Kx[k]  # K_{x_k}: from the P recursion only, the same for both references

@@ -9,8 +9,8 @@ from numpy.testing import assert_allclose
 from lqt_verify import tolerances as tol
 from lqt_verify.errors import InputError, ShapeError, SolverError
 from lqt_verify.finite_horizon import finite_horizon
-from lqt_verify.ocp import (RICCATI_SOLVERS, available_solvers, primal_residual, solve_finite_horizon_ocp,
-                            solver_tolerance, structure_test)
+from lqt_verify.ocp import (RICCATI_SOLVERS, FiniteHorizonOCP, available_solvers, primal_residual,
+                            solve_finite_horizon_ocp, solver_tolerance, structure_test)
 from lqt_verify.problem import TrackingProblem
 from lqt_verify.references import ramp, sinusoid
 from lqt_verify.results import CONFIRMED, REFUTED
@@ -75,6 +75,56 @@ def test_ocp_equals_recursion(solver, model):
     assert sol.primal_residual <= tol.OCP_PRIMAL_RTOL
     # the solver's objective is the literal cost (3), the recursion's value is (5): they must agree
     assert_allclose(sol.solver_objective, fh.cost, rtol=rt)
+
+
+@pytest.mark.parametrize("solver", [p for p in SOLVER_PARAMS if p.values[0] != "qpoases"])
+def test_one_build_serves_many_solves(solver):
+    """FiniteHorizonOCP: x0 and the reference are parameters; every re-solve is the optimum of its own data."""
+    _skip_unavailable(solver)
+    p, ref, x0 = _data("10x4")
+    N = ref.shape[0] - 1
+    ocp = FiniteHorizonOCP(p, N, solver=solver)
+    assert ocp.n_solves == 0 and ocp.build_time > 0
+    data = [(ref, x0), (2.0 * ref[::-1] - 0.5, -0.5 * x0 + 0.3), (ref, x0)]
+    sols = [ocp.solve(r, a) for r, a in data]
+    assert ocp.n_solves == 3
+    assert [s.setup_included for s in sols] == [True, False, False]
+    rt = solver_tolerance(solver)
+    for (r, a), sol in zip(data, sols):
+        fh = finite_horizon(p, r, a)
+        u_scale = np.max(np.abs(fh.u))
+        assert sol.success is True and sol.primal_residual <= tol.OCP_PRIMAL_RTOL
+        assert_allclose(sol.u, fh.u, rtol=rt, atol=rt * u_scale)
+        assert_allclose(sol.x[0], a, rtol=rt, atol=rt * np.max(np.abs(a)))
+        assert_allclose(sol.cost, fh.cost, rtol=rt)
+    # the second data set really reached the solver: its optimum is far from the first one's
+    u_scale = max(np.max(np.abs(sols[0].u)), np.max(np.abs(sols[1].u)))
+    assert np.max(np.abs(sols[1].u - sols[0].u)) > 1e3 * rt * u_scale
+    # and solving the first data again reproduces the first solve (no state carried between solves)
+    assert_allclose(sols[2].u, sols[0].u, rtol=rt, atol=rt * u_scale)
+    # the wrapper is one build + one solve of the same formulation
+    one = solve_finite_horizon_ocp(p, data[1][0], data[1][1], solver=solver)
+    assert one.setup_included is True
+    assert_allclose(one.u, sols[1].u, rtol=rt, atol=rt * u_scale)
+
+
+def test_resolvable_ocp_bad_input():
+    p, ref, x0 = _data("square")
+    N = ref.shape[0] - 1
+    for bad in (0, -3, 2.5, True, "10"):
+        with pytest.raises(InputError, match="N: expected an integer >= 1"):
+            FiniteHorizonOCP(p, bad)
+    with pytest.raises(InputError, match="problem: expected a TrackingProblem"):
+        FiniteHorizonOCP(np.eye(2), N)
+    with pytest.raises(InputError, match="solver"):
+        FiniteHorizonOCP(p, N, solver="cplex")
+    ocp = FiniteHorizonOCP(p, N, solver="osqp")
+    with pytest.raises(ShapeError, match=f"expected {N + 1} rows"):
+        ocp.solve(ref[:-1], x0)
+    with pytest.raises(ShapeError, match="x0"):
+        ocp.solve(ref, x0[:1])
+    assert ocp.n_solves == 0  # rejected input never reached the solver
+    assert ocp.solve(ref, x0).setup_included is True
 
 
 def test_primal_residual_detects_a_wrong_trajectory():
