@@ -16,12 +16,17 @@ closed form:
 
 Formulation
 -----------
-Every QP is written with matrix variables ``X`` of shape (N + 1, n) and ``U`` of shape (N, m) and
-**one** vectorized dynamics constraint ``X[1:] == X[:-1] @ A.T + U @ B.T``; the weights enter as
-``sum_squares`` of factor-scaled variables (``Q = L Lᵀ`` from ``eigh``, so a PSD ``Q`` is fine).
-The data that change between solves (initial state, steady state, reference) are cvxpy
-``Parameter`` objects, and compiled problems are cached per (problem, tracker, N, formulation):
-a second solve of the same structure does not recompile ("compile once, solve many").
+The literal (b) and full-preview (c) QPs are written with matrix variables ``X`` of shape
+(N + 1, n) and ``U`` of shape (N, m) and **one** vectorized dynamics constraint
+``X[1:] == X[:-1] @ A.T + U @ B.T``; the weights enter as ``sum_squares`` of factor-scaled
+variables (``Q = L Lᵀ`` from ``eigh``, so a PSD ``Q`` is fine). The centered QP (a), the one the
+benchmarks run at N up to 100 000, is written in one flat variable with sparse block data (a
+``quad_form`` of the variable itself, so cvxpy adds no auxiliary variables) and with its dynamics
+multipliers shifted away from zero so that no subnormal numbers slow Clarabel down
+(:func:`_build_centered`, issue 6). The data that change between solves (initial state, steady
+state, reference) are cvxpy ``Parameter`` objects, and compiled problems are cached per
+(problem, tracker, N, formulation): a second solve of the same structure does not recompile
+("compile once, solve many").
 
 Solver status
 -------------
@@ -43,6 +48,7 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from . import tolerances as tol
 from .costs import centralized_cost, centralized_stage_costs, tracking_cost
@@ -158,6 +164,9 @@ def _cached(key: tuple, owners: tuple, build):
 
 def _solve(prob: cp.Problem, *, what: str, solver_options: dict | None) -> tuple[str, int, float, float]:
     opts = dict(solver_options or {})
+    # cvxpy's SciPy canonicalization backend compiles these sparse, parameter-light problems
+    # ≈ 25–30 % faster than its C++ one (measured on the quadrotor, N = 8000: 0.079 s vs 0.103 s)
+    opts.setdefault("canon_backend", cp.SCIPY_CANON_BACKEND)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # the inaccurate-status warning: we raise instead
@@ -214,20 +223,91 @@ def centered_cost(problem: TrackingProblem, x, u, x_inf, u_inf, *, P=None) -> fl
     return float(J)
 
 
-def _build_centered(problem: TrackingProblem, tracker: Tracker, N: int, terminal: str):
+#: size of the constant shift of the dynamics multipliers, relative to ‖P‖₂ (see :func:`_build_centered`).
+#: Not a tolerance: any value far above the subnormal range (≈ 1e-308) and far below the multipliers'
+#: own scale works; measured |Δu| against the unshifted solve: quadrotor 2.5e-15 at 1e-6 (3.9e-11 at
+#: 1e-3), DAREX #11 ≈ 1e-9 for every value 1e-12 … 1e-6 (see _SHIFT_DECADES; issue 6 notes).
+_DUAL_SHIFT = 1e-6
+#: with ``terminal="equality"`` the shift is applied only when N ≥ n and ρᴺ ≤ 10^(−_SHIFT_DECADES),
+#: ρ the closed-loop spectral radius. Adding cᵀ(G z) leaves the minimizer unchanged only where
+#: the constraints are consistent; x_N = x∞ is inconsistent, to O(ρᴺ) relative, when an
+#: uncontrollable mode (|λ| ≤ ρ) must be steered to zero in N steps, or for N below the
+#: controllability index (≤ n). 32 decades = eps²: an inconsistency that small is invisible in
+#: double precision even after amplification by a condition number of 1/eps. Measured: DAREX #11
+#: (ρ = 0.90) at N ≤ 50 ends 'optimal_inaccurate' with the shift, 'optimal' without (issue 6 notes).
+#: ``terminal="cost"`` (only x_0 and the dynamics, always consistent) uses the same ρᴺ rule: for
+#: shorter horizons the gain is small (quadrotor, N = 2000: solve 0.053 s → 0.049 s), and the
+#: plain problem is solved more accurately where Q is singular and B badly scaled (DAREX #11,
+#: N = 1000: early |Δu| against law (15) 2.4e-15 unshifted, 1.4e-12 shifted; N = 4000 equality: 2.3e-15 vs 9.9e-11).
+_SHIFT_DECADES = 32.0
+
+
+def _stagewise(problem: TrackingProblem, N: int):
+    """Sparse data of the stage-wise LQ problem in one flat variable ``z = [x_0 … x_N, u_0 … u_{N−1}]``.
+
+    Returns ``(G, nx, nu)`` with the dynamics ``x_{k+1} − A x_k − B u_k = 0`` as ``G z = 0``
+    (G of shape (N n, nx + nu); row nnz 1 + nnz(row of A) + nnz(row of B): linear in N).
+    """
     n, m = problem.n, problem.m
-    A, B = problem.A, problem.B
-    Lq, Lr = _factor(problem.Q), _factor(problem.R)
-    dX = cp.Variable((N + 1, n), name="dX")
-    dU = cp.Variable((N, m), name="dU")
-    d0 = cp.Parameter(n, name="dx0")
-    obj = 0.5 * cp.sum_squares(dX[:-1] @ Lq) + 0.5 * cp.sum_squares(dU @ Lr)
-    cons = [dX[1:] == dX[:-1] @ A.T + dU @ B.T, dX[0] == d0]
-    if terminal == "equality":
-        cons.append(dX[N] == 0)
+    A, B = sp.csr_matrix(problem.A), sp.csr_matrix(problem.B)
+    Gx = sp.kron(sp.eye(N, N + 1, k=1), sp.eye(n)) - sp.kron(sp.eye(N, N + 1), A)
+    G = sp.hstack([Gx, -sp.kron(sp.eye(N), B)], format="csc")
+    return G, (N + 1) * n, N * m
+
+
+def _sym(M) -> np.ndarray:
+    M = np.asarray(M, dtype=float)
+    return 0.5 * (M + M.T)
+
+
+def _build_centered(problem: TrackingProblem, tracker: Tracker, N: int, terminal: str):
+    """The centered QP (a) for a unit-scaled δx0, as one flat cvxpy variable with sparse data.
+
+    Two choices here are about speed only; neither changes the minimizer (issue 6):
+
+    * **No auxiliary variables.** ``½ zᵀ H z`` with the block-diagonal ``H = diag(I_N ⊗ Q, P_N, I_N ⊗ R)``
+      (P_N = P of (9) for ``terminal="cost"``, else 0) is passed as a ``quad_form`` of the variable
+      itself, so Clarabel receives P = H and the dynamics ``G z = 0``. The earlier
+      ``sum_squares(dX[:-1] @ Lq)`` made cvxpy add one auxiliary variable and one equality per
+      entry of ``dX @ Lq`` and ``dU @ Lr`` (KKT twice as large).
+    * **Multipliers kept away from zero.** The minimizer decays geometrically along the horizon
+      (from both ends with the terminal equality), and so do the multipliers of the dynamics
+      (the costates). For long horizons most of them, and of the vectors inside Clarabel's
+      triangular solves, fall below 2.2e-308 into the *subnormal* range, where every x86
+      floating-point operation is roughly 10–100× slower: the time of one KKT solve grew like
+      N^1.6 (measured 2000 → 16000: ×28 for ×8 the non-zeros, identical call counts; with the
+      CPU's flush-to-zero/denormals-are-zero flags set in a test harness the same solve took
+      0.078 s instead of 0.392 s at N = 16000, i.e. linear again). Adding
+      ``cᵀ(G z)`` — identically zero on the feasible set — to the objective shifts those
+      multipliers by the constant −c (``c = _DUAL_SHIFT·‖P‖₂·1``), so none of them is
+      subnormal; the objective reported is ``prob.value − cᵀ G z`` (a residual-size correction).
+      It is used only for long horizons, ρᴺ ≤ 10^(−_SHIFT_DECADES) (ρ the closed-loop spectral
+      radius), and with the terminal equality only for N ≥ n: there the equality is consistent to
+      round-off. Cost of the shift, measured: on the quadrotor none (|Δu| vs the unshifted
+      solve 2.5e-15), on DAREX #11 (singular Q, B ~ 1e-3) the early inputs agree with law (15)
+      to ≈ 1e-10 instead of 2e-15 — four decades inside QP_RTOL; ``_DUAL_SHIFT = 0`` disables it.
+    """
+    n = problem.n
+    G, nx, nu = _stagewise(problem, N)
+    PN = sp.csr_matrix(_sym(tracker.P)) if terminal == "cost" else sp.csr_matrix((n, n))
+    H = sp.block_diag([sp.kron(sp.eye(N), sp.csr_matrix(_sym(problem.Q))), PN,
+                       sp.kron(sp.eye(N), sp.csr_matrix(_sym(problem.R)))], format="csc")
+    rho = float(tracker.certificates.spectral_radius)
+    decades = N * -math.log10(rho) if 0.0 < rho < 1.0 else (math.inf if rho == 0.0 else 0.0)
+    shift = decades >= _SHIFT_DECADES and (terminal == "cost" or N >= n)
+    z = cp.Variable(nx + nu, name="dz")
+    d0 = cp.Parameter(n, name="dx0_unit")
+    obj = 0.5 * cp.quad_form(z, H, assume_PSD=True)
+    if shift:
+        c = _DUAL_SHIFT * max(float(np.linalg.norm(tracker.P, 2)), 1.0) * np.ones(G.shape[0])
+        g = np.asarray(G.T @ c).ravel()
+        obj = obj + g @ z
     else:
-        obj = obj + 0.5 * cp.sum_squares(dX[N] @ _factor(tracker.P))
-    return cp.Problem(cp.Minimize(obj), cons), dX, dU, d0
+        g = np.zeros(nx + nu)
+    cons = [G @ z == 0, z[:n] == d0]
+    if terminal == "equality":
+        cons.append(z[N * n:nx] == 0)
+    return cp.Problem(cp.Minimize(obj), cons), z, d0, g
 
 
 def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *, terminal: str = "equality",
@@ -272,15 +352,24 @@ def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *
     N = _check_N(N)
     x0 = _vec("x0", x0, problem.n)
     x_inf, u_inf = steady_state(tracker, _vec("r_inf", r_inf, problem.r))
-    (prob, dX, dU, d0), hit = _cached((id(problem), id(tracker), N, "centered-" + terminal), (problem, tracker),
-                                      lambda: _build_centered(problem, tracker, N, terminal))
-    d0.value = x0 - x_inf
+    (prob, z, d0, g), hit = _cached((id(problem), id(tracker), N, "centered-" + terminal), (problem, tracker),
+                                    lambda: _build_centered(problem, tracker, N, terminal))
+    # the centered problem is homogeneous in δx0 (minimizer linear, value quadratic): solve it for
+    # δx0/σ, σ = max|δx0|, so that the compiled shift c of _build_centered is relative to the data
+    dx0 = x0 - x_inf
+    sigma = float(np.max(np.abs(dx0)))
+    if sigma == 0.0:
+        sigma = 1.0
+    d0.value = dx0 / sigma
     status, iters, ct, st = _solve(prob, what=f"centered QP (N = {N}, terminal = {terminal})",
                                    solver_options=solver_options)
-    x = dX.value + x_inf
-    u = dU.value + u_inf
+    n, m = problem.n, problem.m
+    zv = z.value
+    x = sigma * zv[:(N + 1) * n].reshape(N + 1, n) + x_inf
+    u = sigma * zv[(N + 1) * n:].reshape(N, m) + u_inf
+    objective = sigma ** 2 * (float(prob.value) - float(g @ zv))
     P = tracker.P if terminal == "cost" else None
-    return QPResult(x=x, u=u, objective=float(prob.value), cost=centered_cost(problem, x, u, x_inf, u_inf, P=P),
+    return QPResult(x=x, u=u, objective=objective, cost=centered_cost(problem, x, u, x_inf, u_inf, P=P),
                     status=status, iterations=iters, compile_time=ct, solve_time=st,
                     primal_residual=_primal_residual(problem, x, u, x0, x_inf if terminal == "equality" else None),
                     solver=prob.solver_stats.solver_name, N=N, formulation="centered-" + terminal, cached=hit)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cvxpy as cp
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -216,6 +217,46 @@ def test_cache_reuses_compiled_problem():
     c = qp.centered_qp(p, t, r, x_inf + 2 * (x0 - x_inf), 25)
     assert_allclose(c.u - u_inf, 2 * (a.u - u_inf), rtol=tol.QP_RTOL, atol=tol.QP_RTOL * np.max(np.abs(a.u)))
     assert not np.allclose(a.u, b.u)
+
+
+@pytest.mark.parametrize("terminal", ["equality", "cost"])
+def test_centered_qp_data_have_no_auxiliary_variables(terminal):
+    # issue 6: Clarabel gets exactly the (N+1)n + Nm stage variables, and P, A grow linearly in N
+    p, x0, r = MODELS["n10m4"]()
+    t = design(p)
+    sizes = []
+    for N in (50, 100):
+        prob = qp._build_centered(p, t, N, terminal)[0]
+        prob.param_dict["dx0_unit"].value = np.ones(p.n)
+        data = prob.get_problem_data(cp.CLARABEL)[0]
+        assert data["P"].shape[0] == (N + 1) * p.n + N * p.m
+        sizes.append((data["P"].nnz, data["A"].nnz, data["A"].shape[0]))
+    (P1, A1, r1), (P2, A2, r2) = sizes
+    assert P2 <= 2 * P1 and A2 <= 2 * A1 and r2 <= 2 * r1
+
+
+@pytest.mark.parametrize("terminal", ["equality", "cost"])
+def test_centered_qp_with_multiplier_shift_matches_law_15(terminal):
+    # a horizon long enough for the multiplier shift of _build_centered (ρᴺ ≤ 1e-32): same minimizer
+    p, x0, r = MODELS["square"]()
+    t = design(p)
+    rho = float(t.certificates.spectral_radius)
+    N = int(np.ceil(1.25 * qp._SHIFT_DECADES / -np.log10(rho)))
+    assert N * -np.log10(rho) >= qp._SHIFT_DECADES and N >= p.n
+    ag = qp.centered_agreement(p, t, r, x0, (N,), early=10, terminal=terminal)
+    res = ag.results[0]
+    _assert_ran(res, CLARABEL.values[0])
+    assert ag.du_early[0] <= tol.QP_RTOL, ag.du_early
+    # the whole trajectory, not only its start: law (15) for the cost terminal, and for the
+    # equality terminal up to the end effect, which is below QP_RTOL over the first half here
+    half = N // 2 if terminal == "equality" else N
+    assert np.max(ag.du_profile[:half]) <= tol.QP_RTOL
+    # the reported objective excludes the shift term: it equals our recomputed cost
+    assert_allclose(res.objective, res.cost, rtol=tol.QP_RTOL)
+    if terminal == "cost":
+        x_inf, _ = steady_state(t, r)
+        d = x0 - x_inf
+        assert_allclose(res.cost, 0.5 * d @ t.P @ d, rtol=tol.QP_RTOL)
 
 
 def test_bad_inputs_are_typed_errors():
