@@ -164,9 +164,11 @@ def _cached(key: tuple, owners: tuple, build):
 
 def _solve(prob: cp.Problem, *, what: str, solver_options: dict | None) -> tuple[str, int, float, float]:
     opts = dict(solver_options or {})
-    # cvxpy's SciPy canonicalization backend compiles these sparse, parameter-light problems
-    # ≈ 25–30 % faster than its C++ one (measured on the quadrotor, N = 8000: 0.079 s vs 0.103 s)
-    opts.setdefault("canon_backend", cp.SCIPY_CANON_BACKEND)
+    # cvxpy's COO canonicalization backend: on the centered QP ≈ 20 % faster than the default C++
+    # one (quadrotor, N = 8000: 0.084 s vs 0.103 s), and on the full-preview QP, whose (N+1, n)
+    # reference Parameter the SciPy backend handles badly, 0.012 s vs 0.063 s (C++) vs 2.8 s (SciPy)
+    # at N = 400 (measured, issue 6)
+    opts.setdefault("canon_backend", cp.COO_CANON_BACKEND)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # the inaccurate-status warning: we raise instead
