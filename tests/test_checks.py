@@ -1,4 +1,4 @@
-"""Every check on every built-in variant: the verdict must be the one the mathematics gives.
+"""Every check on every built-in variant and example model: the verdict must be the one the mathematics gives.
 
 The expected verdicts are not written down: each is predicted here from an independent
 computation (python-control's dlqr and its closed-loop poles, the invariance of rank F under a
@@ -16,11 +16,10 @@ from lqt_verify import tolerances as tol
 from lqt_verify.checks import check_ids
 from lqt_verify.errors import NumericalError
 from lqt_verify.results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
-from lqt_verify.variants import variant_names
 
-from _results import results, variant
+from _results import model_names, results, variant
 
-VARIANTS = variant_names()
+VARIANTS = model_names()  # the built-in catalogue and the shipped example model files
 CHECKS = check_ids()
 
 

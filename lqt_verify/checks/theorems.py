@@ -49,17 +49,20 @@ def _verdict_from_measurements(res, fail_reason: str):
 
 
 def _convergence_rate(err: np.ndarray, hi: float = 1e-2, lo: float = 1e-9) -> float | None:
-    """Windowed decay rate (‖e_k2‖/‖e_k1‖)^(1/(k2−k1)) over the stretch where ‖e_k‖/‖e_0‖ ∈ [lo, hi]."""
-    if err[0] <= 0:
+    """Geometric decay rate of ‖e_k‖, from a least-squares fit of log E_k over the stretch E_k/E_0 ∈ [lo, hi].
+
+    E_k = max_{j ≥ k} ‖e_j‖ is the upper envelope: a complex pole pair makes ‖e_k‖ itself oscillate, so that
+    a two-point estimate can land anywhere, while the envelope of ‖φ^k d‖ decays like ρ^k (Gelfand).
+    """
+    env = np.maximum.accumulate(np.asarray(err, dtype=float)[::-1])[::-1]
+    if env[0] <= 0:
         return None
-    rel = err / err[0]
+    rel = env / env[0]
     idx = np.nonzero((rel <= hi) & (rel >= lo))[0]
     if idx.size < 4:
         return None
-    k1, k2 = int(idx[0]), int(idx[-1])
-    if k2 <= k1 or err[k1] <= 0:
-        return None
-    return float((err[k2] / err[k1]) ** (1.0 / (k2 - k1)))
+    slope = np.polyfit(idx.astype(float), np.log(env[idx]), 1)[0]
+    return float(np.exp(slope))
 
 
 # ----------------------------------------------------------------------------- Theorem 1
