@@ -265,14 +265,17 @@ def thm3_separation(variant):
     ta = simulate(p, tr, ref_a, variant.x0, estimator=est, xhat0=variant.x0 + prior_err, noise=False)
     tb = simulate(p, tr, ref_b, x0_b, estimator=est, xhat0=x0_b + prior_err, noise=False)
     ea, eb = ta.estimation_error, tb.estimation_error
-    sc = tol.scale(prior_err)
-    res.measure("max_k ‖x^e_k(ref a, x0 a) − x^e_k(ref b, x0 b)‖ / ‖x̄_0 − x_0‖", float(np.max(np.linalg.norm(ea - eb, axis=1))) / sc,
-                tol.STEADY_STATE_RTOL, note="(24): estimation error independent of reference and state")
+    # x^e = x̂ − x is a difference of quantities of size ~ (1 + ‖L_o‖‖C‖)·‖x‖: its round-off is relative to that
+    gain = 1.0 + float(np.linalg.norm(est.L, 2) * np.linalg.norm(est.C, 2))
+    sc = tol.scale(prior_err) + gain * float(max(np.max(np.linalg.norm(ta.x, axis=1)), np.max(np.linalg.norm(tb.x, axis=1))))
+    res.measure("max_k ‖x^e_k(ref a, x0 a) − x^e_k(ref b, x0 b)‖ / D", float(np.max(np.linalg.norm(ea - eb, axis=1))) / sc,
+                tol.STEADY_STATE_RTOL, note="(24): estimation error independent of reference and state; "
+                "D = ‖x̄_0 − x_0‖ + (1 + ‖L_o‖‖C‖)·max‖x_k‖, the size of what x^e is computed from")
     xe = np.empty_like(ea)
     xe[0] = ea[0]
     for k in range(K):
         xe[k + 1] = Ae @ xe[k]
-    res.measure("max_k ‖x^e_k − ((I − L_oC)A)^k x^e_0‖ / ‖x̄_0 − x_0‖", float(np.max(np.linalg.norm(ea - xe, axis=1))) / sc,
+    res.measure("max_k ‖x^e_k − ((I − L_oC)A)^k x^e_0‖ / D", float(np.max(np.linalg.norm(ea - xe, axis=1))) / sc,
                 tol.STEADY_STATE_RTOL, note="(24) recursion")
     # (iii) zero steady-state error with the estimator (r ≤ m), (23) otherwise
     r_inf = variant.r_const
