@@ -151,3 +151,72 @@ def test_table1_runs_on_the_paper_model_only():
             assert res.details["tables"][0]["rows"], "Table I comparison is empty"
         else:
             assert res.verdict == NOT_APPLICABLE
+
+
+@pytest.mark.parametrize("check_id", ["ih_vs_centered_qp", "fh_recursion_vs_casadi", "preview_optimality_gap"])
+@pytest.mark.parametrize("name", VARIANTS)
+def test_solver_backed_true_claims_confirmed(name, check_id):
+    """Law (15) is the centered LQR and (7) is the exact optimum of (3): both true wherever they apply."""
+    res = results(name)[check_id]
+    if check_id != "fh_recursion_vs_casadi" and not _design_exists(name):
+        assert res.verdict == NOT_APPLICABLE
+    elif check_id == "preview_optimality_gap" and not _has_smooth_reference(name):
+        assert res.verdict == NOT_APPLICABLE, res.reason  # the Section VI claim is about smooth references
+    else:
+        assert res.verdict == CONFIRMED, res.reason
+
+
+def _has_smooth_reference(name) -> bool:
+    """A reference whose second difference is small against its range (ramps, slow sinusoids)."""
+    for ref in variant(name).references.values():
+        ref = np.asarray(ref, dtype=float)
+        rng = np.max(np.linalg.norm(ref - ref[0], axis=1))
+        d2 = np.max(np.linalg.norm(ref[2:] - 2 * ref[1:-1] + ref[:-2], axis=1)) if len(ref) > 2 else np.inf
+        if rng == 0 or d2 <= tol.SMOOTH_EXTRAPOLATION_RTOL * rng:
+            return True
+    return False
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_literal_cost_verdict_matches_an_independent_rowspace_test(name):
+    """(8) is bounded below iff [q; s] ∈ rowspace [A − I, B] (and e∞ = 0); computed here by lstsq."""
+    res = results(name)["literal_cost_8"]
+    if not _design_exists(name):
+        assert res.verdict == NOT_APPLICABLE
+        return
+    from lqt_verify import design, steady_state
+
+    v = variant(name)
+    p = v.problem
+    tr = design(p)
+    x_inf, u_inf = steady_state(tr, v.r_const)
+    e_inf = p.Cr @ x_inf - v.r_const
+    if np.linalg.norm(e_inf) > tol.STEADY_STATE_RTOL * max(1.0, np.linalg.norm(v.r_const)):
+        assert res.verdict == REFUTED  # the summand tends to ½e∞ᵀQ2e∞ ≠ 0: (8) is infinite for the law
+        return
+    q = p.Cbar.T @ p.Q1 @ (p.Cbar @ x_inf)
+    g = np.concatenate([q, p.R @ u_inf])
+    M = np.hstack([p.A - np.eye(p.n), p.B])  # g must be Mᵀλ
+    lam = np.linalg.lstsq(M.T, g, rcond=None)[0]
+    resid = np.linalg.norm(g - M.T @ lam) / max(np.linalg.norm(p.Q, 2) * np.linalg.norm(x_inf)
+                                                 + np.linalg.norm(p.R, 2) * np.linalg.norm(u_inf), 1e-300)
+    bounded = resid <= 1e-8
+    assert res.verdict == (CONFIRMED if bounded else REFUTED), resid
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_structure_claim_verdict_matches_the_recursion(name):
+    """(6)/(7) claim u_0 depends on r_1, r_2 only: predict with finite_horizon (7) on two references."""
+    from lqt_verify import finite_horizon
+
+    res = results(name)["fh_structure_6"]
+    v = variant(name)
+    p = v.problem
+    N = 40
+    ra = np.tile(v.r_const, (N + 1, 1))
+    rb = ra.copy()
+    rb[3:] += max(1.0, float(np.abs(v.r_const).max()))
+    ua, ub = finite_horizon(p, ra, v.x0).u[0], finite_horizon(p, rb, v.x0).u[0]
+    scale = max(float(np.abs(ua).max()), float(np.abs(ub).max()), np.finfo(float).tiny)
+    differs = np.abs(ua - ub).max() / scale > 1e-6
+    assert res.verdict == (REFUTED if differs else CONFIRMED), np.abs(ua - ub).max() / scale
