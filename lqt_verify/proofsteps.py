@@ -60,10 +60,12 @@ class ProofPrinter:
         return holds
 
     def verdict(self, verdict: str, reason: str = "") -> int:
+        """Print the verdict; return the script's exit code: 1 for refuted or error, 0 otherwise
+        (as ``lqt-verify check``)."""
         self.out.write(f"\nVerdict: {verdict.upper()}\n")
         if reason:
             self.out.write(textwrap.fill(reason, 100) + "\n")
-        return 0
+        return 1 if verdict.lower() in ("refuted", "error") else 0
 
 
 def model_argument_parser(description: str, *, default_model: str = "quadrotor") -> argparse.ArgumentParser:

@@ -30,17 +30,23 @@ def main(argv=None) -> int:
     b = var.r_const / K
     e0, e1 = ramp_error_prediction(tr, np.zeros(p.r), b)
     ref = ramp(K + 1, b)
+    derivation_ok = True
     for law in ("preview", "extrapolation"):
         t = simulate(p, tr, ref, var.x0, law=law)
         k = K - 2
         pred = e0 + k * e1
-        pr.step(f"closed-form e_k vs simulated e_k at k = {k}, law ({'15' if law == 'preview' else '17'})",
-                pred, t.e[k], float(np.linalg.norm(pred - t.e[k])), tol.STEADY_STATE_RTOL * 1e2 * np.linalg.norm(b))
+        derivation_ok &= bool(pr.step(f"closed-form e_k vs simulated e_k at k = {k}, law ({'15' if law == 'preview' else '17'})",
+                                      pred, t.e[k], float(np.linalg.norm(pred - t.e[k])),
+                                      tol.STEADY_STATE_RTOL * 1e2 * np.linalg.norm(b)))
+    if not derivation_ok:
+        return pr.verdict("error", "the closed-form ramp error disagrees with simulation: the derivation is wrong")
     gain = np.linalg.norm(e0) / np.linalg.norm(b)
-    pr.step("‖e∞‖/‖b‖ (samples of lag): zero iff ramps are tracked exactly", 0.0, gain, gain, tol.STEADY_STATE_RTOL * 1e2)
-    return pr.verdict("confirmed" if pr.failed == 0 else "refuted",
-                      f"e∞ = {np.array2string(e0, precision=4)} for slope {np.array2string(b, precision=4)} per sample: "
-                      "bounded but not zero — 'well tracked' cannot mean zero error.")
+    zero = pr.step("‖e∞‖/‖b‖ (samples of lag): zero iff ramps are tracked exactly", 0.0, gain, gain,
+                   tol.STEADY_STATE_RTOL * 1e2)
+    if zero:
+        return pr.verdict("confirmed", "the asymptotic ramp error is zero on this model")
+    return pr.verdict("refuted", f"e∞ = {np.array2string(e0, precision=4)} for slope {np.array2string(b, precision=4)} "
+                      "per sample: bounded but not zero — 'well tracked' cannot mean zero error.")
 
 
 if __name__ == "__main__":

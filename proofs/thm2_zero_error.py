@@ -27,14 +27,18 @@ def main(argv=None) -> int:
                       "r ≤ m; for r > m the error is (23).")
     d = partial_design(p)
     r_inf = var.r_const
+    if d.F is None:
+        return pr.verdict("not-applicable", f"F of (14) cannot be formed: {d.error}")
     rank, s, thresh = d.rank_F()
     pr.step("rank F = min(r, m) (needed for M with FM = I)", min(p.r, p.m), rank, abs(min(p.r, p.m) - rank), 0)
     if d.tracker is None:
         U = np.linalg.svd(d.F)[0][:, :rank]
         dist = float(np.linalg.norm(r_inf - U @ (U.T @ r_inf)) / np.linalg.norm(r_inf))
-        pr.step("(22) e∞ = FMr∞ − r∞ can vanish only if r∞ ∈ range F: distance of r∞ from range F",
-                0.0, dist, dist, tol.STEADY_STATE_RTOL)
-        return pr.verdict("refuted", f"F is rank deficient ({d.error}); no K_S can give zero error.")
+        held = pr.step("(22) e∞ = FMr∞ − r∞ can vanish only if r∞ ∈ range F: distance of r∞ from range F",
+                       0.0, dist, dist, tol.STEADY_STATE_RTOL)
+        if p.r <= p.m and not held:
+            return pr.verdict("refuted", f"r ≤ m but F is rank deficient ({d.error}); no K_S can give zero error.")
+        return pr.verdict("not-applicable", f"the tracker does not exist: {d.error}")
     tr = d.tracker
     K = var.horizon
     ref = constant(K + 1, r_inf)

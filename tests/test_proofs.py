@@ -17,12 +17,12 @@ CASES = [
     ("thm3_separation.py", ["--model", "dc-motor"], "CONFIRMED"),
     ("rank_F.py", ["--model", "washout-mimo"], "REFUTED"),
     ("rank_F.py", ["--model", "quadruple-tank"], "CONFIRMED"),
-    ("extrapolation_17.py", ["--model", "double-integrator"], "Verdict"),
+    ("extrapolation_17.py", ["--model", "double-integrator"], "CONFIRMED"),
     ("ramp_error.py", ["--model", "double-integrator"], "REFUTED"),
     ("eq9_gains.py", ["--model", "dc-motor"], "CONFIRMED"),
     # the quadrotor has 8 measured outputs but 4 tracked ones: (9) read literally with C gives a (4, 8) K_Q
     ("eq9_gains.py", ["--model", "quadrotor"], "REFUTED"),
-    ("table1.py", [], "Verdict"),
+    ("table1.py", [], "REFUTED"),  # extrapolation uses less input energy on the stand-in (Σ‖u‖² ratio < 1)
 ]
 
 
@@ -32,6 +32,7 @@ def test_proof_script(script, args, expect, capsys, monkeypatch):
     with pytest.raises(SystemExit) as exc:
         runpy.run_path(str(PROOFS / script), run_name="__main__")
     out = capsys.readouterr().out
-    assert exc.value.code in (0, None), out
+    # exit code as `lqt-verify check`: 1 for a refuted (or error) verdict, 0 otherwise
+    assert exc.value.code == (1 if expect == "REFUTED" else 0), out
     assert expect in out, out
     assert "Claim:" in out
