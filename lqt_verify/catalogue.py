@@ -96,7 +96,7 @@ def settling_horizon(problem: TrackingProblem, *, decades: float = 40.0, floor: 
     """Number of steps K with :math:`\\rho(A - B K_x)^K \\approx e^{-\\text{decades}}`.
 
     :math:`K = \\lceil \\text{decades} / (-\\ln\\rho) \\rceil`, clipped to ``[floor, cap]``. ``decades``
-    is a natural-log count: 40 gives :math:`e^{-40} \\approx 4\\cdot10^{-18}`, i.e. a transient
+    counts e-folds (a natural-log count): 40 gives :math:`e^{-40} \\approx 4\\cdot10^{-18}`, i.e. a transient
     settled far below 1e-12 even with a moderate non-normal amplification. Uses the certified DARE
     solution (:func:`~lqt_verify.design.solve_dare`), so it works also for the degenerate variants
     on which :func:`~lqt_verify.design.design` raises.
@@ -109,8 +109,13 @@ def settling_horizon(problem: TrackingProblem, *, decades: float = 40.0, floor: 
     return int(min(cap, max(floor, math.ceil(decades / -math.log(rho)))))
 
 
-def _refs(K: int, dt: float, *, amplitude, slope, period: float, hold: float, start: float = 0.0) -> dict:
-    """The standard reference set: step, ramp, ramp_then_hold, sinusoid (K + 1 rows)."""
+def _refs(K: int, dt: float, *, amplitude, slope, period: float, hold: float, start: float | None = None) -> dict:
+    """The standard reference set: step, ramp, ramp_then_hold, sinusoid (K + 1 rows).
+
+    The step jumps at ``start`` (default: 10 samples in), never at t = 0 — a step at t = 0 is a constant.
+    """
+    if start is None:
+        start = 10 * dt
     amplitude = np.atleast_1d(np.asarray(amplitude, dtype=float))
     slope = np.atleast_1d(np.asarray(slope, dtype=float))
     r = amplitude.size
@@ -637,9 +642,9 @@ def darex_12() -> Variant:
         notes="Data as scipy's 'darex #12': A = [[0, 1e6], [0, 0]], B = [0, 1]^T, Q = I, R = 1. C_r = [1, 0], "
               "Q2 = 1, Q1 = diag(0, 1) so Q = I exactly. A is nilpotent and the optimal Kx is (numerically) zero, "
               "so phi = A - B Kx is nilpotent (a rare case where the proof's word 'nilpotent' is true). "
-              "I - phi = [[1, -1e6], [0, 1]] has determinant 1 but condition number ~1e12, at the limit "
-              "tolerances.MAX_CONDITION, so design() may refuse (12) with SingularSteadyStateError although "
-              "(12) holds exactly: a scaling, not a singularity. dt = 1 (discrete benchmark).")
+              "I - phi = [[1, -1e6], [0, 1]] has determinant 1 but condition number ~1e12: a scaling, not a "
+              "singularity; design() judges (12) by the equilibrated condition number (~2.4), so it accepts the "
+              "model. dt = 1 (discrete benchmark).")
 
 
 @register("darex-13")

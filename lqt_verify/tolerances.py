@@ -109,3 +109,24 @@ def rel_diff(a, b) -> float:
     b = np.asarray(b, dtype=float)
     den = max(float(np.linalg.norm(a)), float(np.linalg.norm(b)), np.finfo(float).tiny)
     return float(np.linalg.norm(a - b)) / den
+
+# --- readings of the paper's qualitative words, and statistical tests ------------------
+#: two tracking-error norms "agree" (Section VI: "the same good tracking errors") when they differ by at most
+#: this, relative; the paper's own Table I pairs differ by at most 0.3 %
+AGREE_RTOL = 0.05
+#: "significant increase" of input energy or tracking error (Section IV): a ratio (17)/(15) above 1 + this
+SIGNIFICANT_INCREASE = 0.10
+#: slack of the fitted geometric decay rate of ‖x_k − x∞‖ against ρ(φ), as a fraction of 1 − ρ: the envelope
+#: of a defective or clustered eigenvalue carries a polynomial factor k^j that biases the fitted rate upward
+RATE_SLACK = 0.05
+#: family-wise false-alarm probability of the batch-means tests of a noisy mean (Bonferroni over components)
+MEAN_TEST_ALPHA = 1e-3
+#: simulated ramp error vs its closed form E0 + E1·k, relative to the slope ‖b‖: the error is a difference of
+#: outputs growing like k·‖b‖, so its round-off grows with the horizon (≈ K·eps·cond); 1e-6 covers K ≤ 1e4
+RAMP_FIT_RTOL = 1e-6
+#: the laws (15) and (17) on a reference with r_{k+2} = 2r_{k+1} − r_k are the same arithmetic up to the order of
+#: the feedforward additions: their inputs differ by a few ulps of the input scale (1e-9 leaves 1e6 ulps of room)
+LAW_COINCIDENCE_RTOL = 1e-9
+#: stopping criterion of the independent Riccati value iteration (relative change of P per iteration); near the
+#: fixed point the map contracts by ≈ ρ(φ)², so the distance to P is ≤ stop/(1 − ρ²)
+VALUE_ITERATION_STOP = 1e-13

@@ -32,7 +32,7 @@ def test_verdict_is_backed_by_numbers(name, check_id):
         graded = [m for m in res.measurements if m.passed is not None]
         assert graded, f"{name}/{check_id}: a {res.verdict} verdict without a single graded measurement"
         for m in graded:
-            assert m.tolerance is not None and np.isfinite(m.tolerance) or m.relation == "<", m
+            assert m.tolerance is not None and np.isfinite(m.tolerance), m
     if res.verdict == CONFIRMED:
         failed = [m.name for m in res.measurements if m.passed is False]
         assert not failed, f"{name}/{check_id} confirmed although {failed} failed"
@@ -196,11 +196,14 @@ def test_literal_cost_verdict_matches_an_independent_rowspace_test(name):
         return
     q = p.Cbar.T @ p.Q1 @ (p.Cbar @ x_inf)
     g = np.concatenate([q, p.R @ u_inf])
-    M = np.hstack([p.A - np.eye(p.n), p.B])  # g must be Mᵀλ
-    lam = np.linalg.lstsq(M.T, g, rcond=None)[0]
-    resid = np.linalg.norm(g - M.T @ lam) / max(np.linalg.norm(p.Q, 2) * np.linalg.norm(x_inf)
-                                                 + np.linalg.norm(p.R, 2) * np.linalg.norm(u_inf), 1e-300)
-    bounded = resid <= 1e-8
+    # g ∈ rowspace [A − I, B]  ⇔  g ⊥ null [A − I, B]: test the projection on an orthonormal null-space basis
+    # (scipy.linalg.null_space, SVD) — a different computation from the check's least-squares residual
+    import scipy.linalg as sla
+
+    Z = sla.null_space(np.hstack([p.A - np.eye(p.n), p.B]))
+    resid = np.linalg.norm(Z.T @ g) / max(np.linalg.norm(p.Q, 2) * np.linalg.norm(x_inf)
+                                          + np.linalg.norm(p.R, 2) * np.linalg.norm(u_inf), 1e-300)
+    bounded = resid <= tol.ROWSPACE_RTOL
     assert res.verdict == (CONFIRMED if bounded else REFUTED), resid
 
 

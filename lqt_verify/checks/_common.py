@@ -6,14 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import tolerances as tol
 from ..design import Tracker, _closed_loop_at_one, _rank_F, design, solve_dare, state_feedback_gain
 from ..errors import NumericalError
 from ..results import ERROR, NOT_APPLICABLE, CheckResult
 from . import CHECKS
 
-__all__ = ["new_result", "PartialDesign", "partial_design", "partial_design_or_error", "tracker_or_na",
-           "settle_index", "roundoff_floor"]
+__all__ = ["new_result", "PartialDesign", "partial_design", "partial_design_or_error", "tracker_or_na"]
 
 
 def new_result(check_id: str) -> CheckResult:
@@ -76,17 +74,3 @@ def tracker_or_na(variant, res: CheckResult) -> Tracker | None:
         res.verdict = NOT_APPLICABLE
         res.reason = (f"the tracker of (9)/(14) does not exist for this model: {type(exc).__name__}: {exc}")
         return None
-
-
-def settle_index(err_norms: np.ndarray, floor: float) -> int | None:
-    """First index after which ``err_norms`` stays below ``floor`` (None if never)."""
-    above = np.nonzero(err_norms > floor)[0]
-    if above.size == 0:
-        return 0
-    k = int(above[-1]) + 1
-    return k if k < err_norms.size else None
-
-
-def roundoff_floor(*arrays) -> float:
-    """Round-off level for quantities built from ``arrays``: ROUNDOFF_RTOL × their norm scale."""
-    return tol.ROUNDOFF_RTOL * tol.scale(*arrays)

@@ -16,12 +16,13 @@ from ._common import new_result, partial_design_or_error
 _MAX_RICCATI_ITERATIONS = 200_000
 
 
-def riccati_value_iteration(A, B, Q, R, *, rtol: float = 1e-13, max_iter: int = _MAX_RICCATI_ITERATIONS):
+def riccati_value_iteration(A, B, Q, R, *, rtol: float = tol.VALUE_ITERATION_STOP,
+                            max_iter: int = _MAX_RICCATI_ITERATIONS):
     """Iterate the finite-horizon Riccati map of (7) from P_N = Q until it stops changing.
 
     This is the limit "k → ∞" of (7) by which Section IV obtains (9); it shares no code with
     :func:`scipy.linalg.solve_discrete_are` and so is an independent computation of P.
-    Returns (P, iterations).
+    Returns (P, iterations, converged).
     """
     P = Q.copy()
     for it in range(1, max_iter + 1):
@@ -29,9 +30,9 @@ def riccati_value_iteration(A, B, Q, R, *, rtol: float = 1e-13, max_iter: int = 
         Pn = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A)
         Pn = 0.5 * (Pn + Pn.T)
         if np.linalg.norm(Pn - P) <= rtol * np.linalg.norm(Pn):
-            return Pn, it
+            return Pn, it, True
         P = Pn
-    return P, max_iter
+    return P, max_iter, False
 
 
 @check("dare_certificate", claim="P of (9) solves the DARE and is the limit of the finite-horizon recursion (7); "
@@ -46,10 +47,18 @@ def dare_certificate(variant):
     res.measure("relative DARE residual", resid, tol.DARE_RESIDUAL_RTOL)
     eigP = np.linalg.eigvalsh(d.P)
     res.measure("min eig(P) / max eig(P)", eigP[0] / max(eigP[-1], np.finfo(float).tiny), -tol.PSD_RTOL, ">=")
-    Pvi, iters = riccati_value_iteration(p.A, p.B, p.Q, p.R)
+    Pvi, iters, converged = riccati_value_iteration(p.A, p.B, p.Q, p.R)
     rd = tol.rel_diff(Pvi, d.P)
-    res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, tol.FORMULA_RTOL * max(1.0, np.linalg.cond(d.P) ** 0.5),
-                note=f"value iteration of (7) converged in {iters} iterations; tolerance scaled by √cond(P)")
+    rho = float(np.max(np.abs(np.linalg.eigvals(d.phi))))
+    if converged:
+        # the iteration contracts by ≈ ρ² near P: stopping at a relative step s leaves a distance ≤ s/(1 − ρ²)
+        vi_tol = max(tol.FORMULA_RTOL, 10 * tol.VALUE_ITERATION_STOP / max(1 - rho ** 2, tol.EPS))
+        res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, vi_tol,
+                    note=f"value iteration of (7) converged in {iters} iterations; tolerance 10·stop/(1 − ρ²)")
+    else:
+        res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, relation="info",
+                    note=f"value iteration of (7) did not converge in {iters} iterations (ρ(φ) = {rho:.8g}): "
+                         "no independent P; the residual certificate alone decides")
     res.verdict = CONFIRMED if all(m.passed for m in res.measurements if m.passed is not None) else REFUTED
     if res.verdict == REFUTED:
         res.reason = "a DARE certificate failed: see the measurements"
@@ -103,11 +112,14 @@ def eq12_nonsingular(variant):
                        note="below this, (11) is numerically singular")
     det = float(np.linalg.det(M))
     charpoly_at_1 = float(np.real(np.prod(1.0 - lam)))
-    res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), 1e-300),
-                tol.FORMULA_RTOL * p.n * float(np.linalg.cond(M)),
-                note="(12): det(zI − φ) at z = 1 from the eigenvalues vs the determinant")
+    consistent = res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), 1e-300),
+                             tol.FORMULA_RTOL * p.n * ceq,
+                             note="(12): det(zI − φ) at z = 1 from the eigenvalues vs the determinant")
     res.measure("φ_c(1) = det(I − A + B Kx)", det, relation="info")
-    if well.passed and all(m.passed for m in res.measurements if m.passed is not None):
+    if not consistent.passed:
+        res.verdict = ERROR
+        res.reason = "det(I − φ) and the characteristic polynomial at z = 1 disagree numerically: cannot decide"
+    elif well.passed and all(m.passed for m in res.measurements if m.passed is not None):
         res.verdict = CONFIRMED
     elif dist1 > 0 and not well.passed:
         res.verdict = CONDITIONAL

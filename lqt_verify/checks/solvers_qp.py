@@ -46,6 +46,37 @@ def _qp_row(r):
     return [r.status, r.iterations, round(r.compile_time, 6), round(r.solve_time, 6)]
 
 
+def _failed(measurements) -> list:
+    """The graded measurements among ``measurements`` that fail (``passed is False``)."""
+    return [m for m in measurements if m.passed is False]
+
+
+def _describe(measurements) -> str:
+    return "; ".join(f"{m.name} = {m.value:.3g} (tolerance {m.relation} {m.tolerance:.3g})" for m in measurements)
+
+
+def _accuracy_error(res, accuracy) -> bool:
+    """Set ``res`` to ``error`` when a solver-accuracy measurement failed; True if it did.
+
+    A solver (or our own recomputation) that is not accurate enough says nothing about the paper:
+    the agreement measurements cannot be judged, so the verdict is ``error``, never ``refuted``.
+    """
+    bad = _failed(accuracy)
+    if bad:
+        res.verdict = ERROR
+        res.reason = "the solver result is not accurate enough to judge the claim: " + _describe(bad)
+    return bool(bad)
+
+
+def _confirm_or_error(res) -> None:
+    """``confirmed`` needs every graded measurement to pass: demote to ``error`` otherwise."""
+    bad = _failed(res.measurements)
+    if res.verdict == CONFIRMED and bad:
+        res.verdict = ERROR
+        res.reason = "a graded measurement failed although the verdict logic found the claim holds: " + \
+            _describe(bad)
+
+
 @check("ih_vs_centered_qp", claim="For a constant reference, law (15) is the LQ-optimal controller about its "
        "steady state: u_k = u∞ − Kx(x_k − x∞) minimizes the centered cost (Clarabel QP).",
        equations="(9), (15), (21)")
@@ -67,29 +98,45 @@ def ih_vs_centered_qp(variant):
     note_case = ("" if p.case != "over" else
                  "r > m: (x∞, u∞) is the least-squares steady state of (23) (e∞ ≠ 0); the check is that (15) is "
                  "the LQR about the steady state it converges to. ")
+    agree = []  # QP vs law (15): only these can refute the claim
     if capped:
         res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", ag.du_early[-1],
                     relation="info", note=f"horizon capped at {hs[-1]}: ρ = "
                     f"{t.certificates.spectral_radius:.6g} too close to 1 for ρ^N ≤ 1e-9")
     else:
-        res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", ag.du_early[-1],
-                    tol.QP_RTOL)
-    res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {Nc} (terminal cost P)", agc.du_early[0], tol.QP_RTOL,
-                note="P is the infinite-horizon cost-to-go: exact for every N")
-    res.measure("|J_QP(terminal P) − ½δx0ᵀPδx0| / max(½δx0ᵀPδx0, tiny)",
-                abs(qc.cost - J_formula) / max(abs(J_formula), np.finfo(float).tiny), tol.QP_RTOL,
-                note="optimal value of the centered problem in closed form")
-    res.measure("|solver objective − recomputed cost| / |cost| (terminal P)",
-                abs(qc.objective - qc.cost) / max(abs(qc.cost), np.finfo(float).tiny), tol.QP_RTOL)
-    res.measure("max primal residual (ours)", max(r.primal_residual for r in ag.results + agc.results),
-                tol.QP_RTOL)
+        agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)",
+                                 ag.du_early[-1], tol.QP_RTOL))
+    agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {Nc} (terminal cost P)", agc.du_early[0],
+                             tol.QP_RTOL, note="P is the infinite-horizon cost-to-go: exact for every N"))
+    m_value = res.measure("|J_QP(terminal P) − ½δx0ᵀPδx0| / max(½δx0ᵀPδx0, tiny)",
+                          abs(qc.cost - J_formula) / max(abs(J_formula), np.finfo(float).tiny), tol.QP_RTOL,
+                          note="optimal value of the centered problem in closed form (= the centered cost of "
+                          "law (15)'s own trajectory, by the DARE)")
+    agree.append(m_value)
+    accuracy = [  # solver accuracy: a failure here is an error, never a refutation
+        res.measure("|solver objective − recomputed cost| / |cost| (terminal P)",
+                    abs(qc.objective - qc.cost) / max(abs(qc.cost), np.finfo(float).tiny), tol.QP_RTOL),
+        res.measure("max primal residual (ours)", max(r.primal_residual for r in ag.results + agc.results),
+                    tol.QP_RTOL)]
     res.measure("early |Δu| at the smallest N (shows the ladder falls)", ag.du_early[0], relation="info")
-    ok = all(m.passed for m in res.measurements if m.passed is not None)
-    res.verdict = CONFIRMED if ok else REFUTED
-    res.reason = note_case + (
-        f"centered QP = law (15): early max|Δu|/max|u| falls {ag.du_early[0]:.2e} → {ag.du_early[-1]:.2e} over "
-        f"N = {hs[0]} … {hs[-1]}; with terminal cost P it is {agc.du_early[0]:.2e} at N = {Nc}"
-        if ok else "the centered QP does not reproduce law (15): see the failing measurements")
+    bad = _failed(agree)
+    if _accuracy_error(res, accuracy):
+        res.reason = note_case + res.reason
+    elif m_value.passed is False and qc.cost > J_formula:
+        # law (15) continued by its own trajectory is feasible with value ½δx0ᵀPδx0: a QP value above
+        # it means the solver stopped short of the optimum, which says nothing against the paper
+        res.verdict = ERROR
+        res.reason = note_case + (f"the QP value {qc.cost:.10g} exceeds ½δx0ᵀPδx0 = {J_formula:.10g}, the value "
+                                  "of law (15)'s own feasible trajectory: the solver did not reach the optimum")
+    elif bad:
+        res.verdict = REFUTED
+        res.reason = note_case + "the centered QP does not reproduce law (15): " + _describe(bad)
+    else:
+        res.verdict = CONFIRMED
+        res.reason = note_case + (
+            f"centered QP = law (15): early max|Δu|/max|u| falls {ag.du_early[0]:.2e} → {ag.du_early[-1]:.2e} "
+            f"over N = {hs[0]} … {hs[-1]}; with terminal cost P it is {agc.du_early[0]:.2e} at N = {Nc}")
+    _confirm_or_error(res)
     prof = np.maximum(ag.du_profile, 1e-18)
     res.details["plots"] = [{
         "title": f"|u_QP,k − u_(15),k| / max|u|, N = {hs[-1]} (terminal x_N = x∞; zeros drawn at 1e-18)",
@@ -129,7 +176,7 @@ def literal_cost_8(variant):
                 f"summand {L.law_summand_limit:.3g}, tail bound {L.law_tail_bound:.3g}")
     res.measure(f"J_c(N = {L.horizons[-1]}) of the QP", L.Jc_qp[-1], relation="info")
     res.measure("cost tolerance", L.cost_tolerance, relation="info")
-    res.measure("max primal residual (ours)", max(r.primal_residual for r in L.results), tol.QP_RTOL)
+    m_primal = res.measure("max primal residual (ours)", max(r.primal_residual for r in L.results), tol.QP_RTOL)
     predicted = cond.predicted_verdict
     table_rows = []
     for N, J, Jp, d, r in zip(L.horizons, L.Jc_qp, L.Jc_law_partial, L.du_early, L.results):
@@ -156,6 +203,8 @@ def literal_cost_8(variant):
                                 "predicted_slope": cond.predicted_slope, "predicted_verdict": predicted,
                                 "best_steady_state_x": cond.best_steady_state[0].tolist(),
                                 "best_steady_state_u": cond.best_steady_state[1].tolist()}
+    if _accuracy_error(res, [m_primal]):
+        return res
     if L.verdict != predicted or slope_err > slope_tol:
         res.verdict = ERROR
         res.reason = (f"analysis and numbers disagree: analytic condition predicts {predicted!r} (residual "
@@ -177,14 +226,20 @@ def literal_cost_8(variant):
                       f"of ℓ do not telescope: row-space residual {cond.residual:.3g} > {cond.tolerance:.0e}")
     else:  # law-infinite
         lim = float(L.Jc_law_partial[-1] - L.Jc_law_partial[-2]) / dN
-        res.measure("law summand limit vs ℓ(x∞, u∞): relative difference",
-                    abs(L.law_summand_limit - cond.ell_inf) / max(cond.ell_inf, np.finfo(float).tiny),
-                    tol.STEADY_STATE_RTOL)
+        m_lim = res.measure("law summand limit vs ℓ(x∞, u∞): relative difference",
+                            abs(L.law_summand_limit - cond.ell_inf) / max(cond.ell_inf, np.finfo(float).tiny),
+                            tol.STEADY_STATE_RTOL)
+        if m_lim.passed is False:
+            res.verdict = ERROR
+            res.reason = ("analysis and numbers disagree: the summand of (8) along law (15) does not tend to "
+                          "the analytic ℓ(x∞, u∞): " + _describe([m_lim]))
+            return res
         res.verdict = REFUTED
         res.reason = (f"(8) is infinite along law (15): its summand tends to ½e∞ᵀQ2e∞ = {cond.ell_inf:.6g} ≠ 0 "
                       f"(measured {L.law_summand_limit:.6g}; partial sums grow by {lim:.6g} per step) because "
                       f"e∞ ≠ 0 for r > m (23). The QP ladder's slope is {L.slopes[-1]:.6g} (predicted "
                       f"{cond.predicted_slope:.6g})")
+    _confirm_or_error(res)
     return res
 
 
@@ -213,6 +268,7 @@ def preview_optimality_gap(variant):
         res.measure(f"[{name}] J_(15)/J_opt", g.ratio_preview, 1 - tol.QP_RTOL, ">=",
                     note="a causal law cannot beat the optimum")
         res.measure(f"[{name}] J_(17)/J_opt", g.ratio_extrapolation, 1 - tol.QP_RTOL, ">=")
+        m_primal = res.measure(f"[{name}] primal residual of the QP (ours)", g.qp.primal_residual, tol.QP_RTOL)
         if smooth:
             res.measure(f"[{name}] J_(17)/J_(15) (smooth: extrapolation error {g.extrapolation_error:.3g})",
                         r1715, tol.EXTRAPOLATION_COST_FACTOR)
@@ -220,7 +276,7 @@ def preview_optimality_gap(variant):
         else:
             res.measure(f"[{name}] J_(17)/J_(15) (not smooth: extrapolation error {g.extrapolation_error:.3g})",
                         r1715, relation="info")
-        if g.cost_rel_diff > tol.QP_RTOL or g.du_max > tol.QP_RTOL:
+        if g.cost_rel_diff > tol.QP_RTOL or g.du_max > tol.QP_RTOL or m_primal.passed is False:
             bad_qp.append(name)
         if min(g.ratio_preview, g.ratio_extrapolation) < 1 - tol.QP_RTOL:
             bad_ratio.append(name)
@@ -234,7 +290,8 @@ def preview_optimality_gap(variant):
                     "solve s"], "rows": rows}]
     if bad_qp or bad_ratio:
         res.verdict = ERROR
-        res.reason = (f"the full-preview QP disagrees with the recursion (7) on {bad_qp}" if bad_qp else
+        res.reason = (f"the full-preview QP is inaccurate or disagrees with the recursion (7) on {bad_qp}: "
+                      + _describe(_failed(res.measurements)) if bad_qp else
                       f"a law beats the optimum on {bad_ratio}: a bug, not a property of the paper")
         return res
     if not (smooth_ok or smooth_bad):
@@ -246,10 +303,11 @@ def preview_optimality_gap(variant):
             f"{tol.SMOOTH_EXTRAPOLATION_RTOL}")
     if smooth_bad:
         res.verdict = REFUTED
-        res.reason = (f"QP = recursion (7); but (17) costs more than the stated factor on smooth references: "
+        res.reason = ("QP = recursion (7); but (17) costs more than the stated factor on smooth references: "
                       + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_bad) + f" (criterion {crit})")
     else:
         res.verdict = CONFIRMED
         res.reason = (f"QP = recursion (7) on every reference; {crit} holds: "
                       + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_ok))
+    _confirm_or_error(res)
     return res

@@ -25,14 +25,6 @@ PAPER_TABLE_I = {
     "z error": (0.0432, 0.0432),
     "ψ error": (0.0962, 0.0962),
 }
-#: relative difference under which two tracking-error norms "agree" (Section VI: "the same good tracking
-#: errors"; the paper's own pairs differ by at most 0.3 %)
-TABLE_I_AGREE_RTOL = 0.05
-#: ratio slack of the measured convergence rate against ρ(φ): a defective (Jordan) eigenvalue makes the
-#: windowed estimate (‖e_k2‖/‖e_k1‖)^(1/(k2−k1)) exceed ρ by a polynomial factor
-RATE_SLACK = 0.05
-#: batch-means t statistic above which a noisy mean is declared nonzero (|t| > 4: p < 1e-3 for 20 batches)
-MEAN_T_LIMIT = 4.5
 _N_BATCHES = 20
 
 
@@ -85,6 +77,11 @@ def thm1_stability(variant):
     pred[0] = d0
     for k in range(K):
         pred[k + 1] = tr.phi @ pred[k]
+    transient = float(np.linalg.norm(pred[-1])) / tol.scale(x_inf, variant.x0)
+    if transient > tol.STEADY_STATE_RTOL:
+        res.reason = (f"horizon K = {K} too short to decide: the predicted transient ‖φ^K(x_0 − x∞)‖/scale = "
+                      f"{transient:.3g} > {tol.STEADY_STATE_RTOL:g} (ρ(φ) = {rho:.6g}); give the model a longer horizon")
+        return res  # verdict stays error: the check could not be completed
     for law in LAWS:
         traj = simulate(p, tr, ref, variant.x0, law=law)
         dev = traj.x - x_inf
@@ -92,12 +89,13 @@ def thm1_stability(variant):
         sc = tol.scale(x_inf, variant.x0)
         res.measure(f"[{law}] max_k ‖x_k − x∞ − φ^k(x_0 − x∞)‖ / scale", np.max(np.linalg.norm(dev - pred, axis=1)) / sc,
                     tol.STEADY_STATE_RTOL, note="(19)–(21) in closed form vs simulation")
-        res.measure(f"[{law}] sup_k ‖x_k‖ (bounded)", float(np.max(np.linalg.norm(traj.x, axis=1))), np.inf, "<")
+        res.measure(f"[{law}] sup_k ‖x_k‖", float(np.max(np.linalg.norm(traj.x, axis=1))), relation="info",
+                    note="bounded: graded through the closed form above, whose terms are bounded by ‖φ^k‖")
         res.measure(f"[{law}] ‖x_K − x∞‖ / scale at K = {K}", errn[-1] / sc, tol.STEADY_STATE_RTOL)
         rate = _convergence_rate(errn)
         if rate is not None:
-            res.measure(f"[{law}] measured decay rate of ‖x_k − x∞‖", rate, rho + RATE_SLACK * (1 - rho),
-                        note=f"ρ(φ) = {rho:.6g}; tolerance ρ + {RATE_SLACK}·(1 − ρ)")
+            res.measure(f"[{law}] measured decay rate of ‖x_k − x∞‖", rate, rho + tol.RATE_SLACK * (1 - rho),
+                        note=f"ρ(φ) = {rho:.6g}; tolerance ρ + {tol.RATE_SLACK}·(1 − ρ)")
         if law == "preview":
             res.details["plots"] = [{"title": "Theorem 1: ‖x_k − x∞‖ (preview law)", "kind": "semilogy",
                                      "x": list(range(K + 1)),
@@ -188,6 +186,15 @@ def thm2_zero_error(variant):
     K = variant.horizon
     ref = constant(K + 1, r_inf)
     sc = max(float(np.linalg.norm(r_inf)), np.finfo(float).tiny)
+    x_inf, _ = steady_state(tr, r_inf)
+    d_K = np.asarray(variant.x0 - x_inf, dtype=float)
+    for _ in range(K):
+        d_K = tr.phi @ d_K
+    transient = float(np.linalg.norm(p.Cr @ d_K)) / sc
+    if transient > tol.STEADY_STATE_RTOL:
+        res.reason = (f"horizon K = {K} too short to decide: the predicted output transient ‖C_r φ^K(x_0 − x∞)‖/‖r∞‖ "
+                      f"= {transient:.3g} > {tol.STEADY_STATE_RTOL:g}; give the model a longer horizon")
+        return res  # verdict stays error
     F = tr.F
     if p.r <= p.m:
         res.measure("‖F M − I‖₂", float(np.linalg.norm(F @ tr.M - np.eye(p.r), 2)),
@@ -243,10 +250,10 @@ def thm3_separation(variant):
     actual = np.linalg.eigvals(Aa)
     be1 = _eig_backward_error(Aa, predicted)
     be2 = max(min(_eig_backward_error(tr.phi, [lam]), _eig_backward_error(Ae, [lam])) for lam in actual)
-    res.measure("max σ_min(λI − A_a)/‖A_a‖ over λ ∈ eig(φ) ∪ eig((I − L_oC)A)", be1, tol.FORMULA_RTOL * 2 * n,
-                note="each predicted eigenvalue is an eigenvalue of A_a (backward error)")
-    res.measure("max over λ ∈ eig(A_a) of the backward error w.r.t. φ or (I − L_oC)A", be2, tol.FORMULA_RTOL * 2 * n,
-                note="and conversely")
+    res.measure("max σ_min(λI − A_a)/‖A_a‖ over λ ∈ eig(φ) ∪ eig((I − L_oC)A)", be1, relation="info",
+                note="given the block-triangular A_a of (25) this is linear algebra; (25) itself is graded below "
+                     "against the simulated closed loop")
+    res.measure("max over λ ∈ eig(A_a) of the backward error w.r.t. φ or (I − L_oC)A", be2, relation="info")
     cost = np.abs(predicted[:, None] - actual[None, :])
     ri, ci = linear_sum_assignment(cost)
     res.measure("max |λ_pred − λ(A_a)| after optimal matching", float(cost[ri, ci].max()), relation="info",
@@ -271,6 +278,14 @@ def thm3_separation(variant):
     res.measure("max_k ‖x^e_k(ref a, x0 a) − x^e_k(ref b, x0 b)‖ / D", float(np.max(np.linalg.norm(ea - eb, axis=1))) / sc,
                 tol.STEADY_STATE_RTOL, note="(24): estimation error independent of reference and state; "
                 "D = ‖x̄_0 − x_0‖ + (1 + ‖L_o‖‖C‖)·max‖x_k‖, the size of what x^e is computed from")
+    # (25): the simulated pair (x_k, x^e_k) of the closed loop with the estimator (24) follows A_a plus the forcing
+    ext = np.vstack([ref_b, ref_b[-1:]])
+    forcing = np.hstack([(ext[1:K + 1] @ tr.KQ.T - ext[2:K + 2] @ tr.KS.T) @ B.T, np.zeros((K, n))])
+    z = np.hstack([tb.x, eb])
+    z_pred = z[:-1] @ Aa.T + forcing
+    res.measure("max_k ‖[x; x^e]_{k+1} − A_a[x; x^e]_k − [B K_Q r_{k+1} − B K_S r_{k+2}; 0]‖ / D",
+                float(np.max(np.linalg.norm(z_pred - z[1:], axis=1))) / sc, tol.STEADY_STATE_RTOL,
+                note="(25) against the simulated closed loop with the estimator (reference b)")
     xe = np.empty_like(ea)
     xe[0] = ea[0]
     for k in range(K):
@@ -296,10 +311,14 @@ def thm3_separation(variant):
                     tol.STEADY_STATE_RTOL)
         tail = na.e[Kn // 4:]
         t = _batch_t(tail, e_pred)
-        res.measure("noisy: max |batch-means t| of the tracking error vs e∞", float(np.max(np.abs(t))), MEAN_T_LIMIT,
-                    note=f"{_N_BATCHES} batches over k ≥ K/4 (K = {Kn}); mean error = e∞ within noise")
         te = _batch_t(na.estimation_error[Kn // 4:], np.zeros(n))
-        res.measure("noisy: max |batch-means t| of the estimation error vs 0", float(np.max(np.abs(te))), MEAN_T_LIMIT)
+        from scipy.stats import t as student_t
+
+        # Bonferroni over every tested component, two-sided, _N_BATCHES − 1 degrees of freedom
+        t_limit = float(student_t.ppf(1 - tol.MEAN_TEST_ALPHA / (2 * (t.size + te.size)), _N_BATCHES - 1))
+        res.measure("noisy: max |batch-means t| of the tracking error vs e∞", float(np.max(np.abs(t))), t_limit,
+                    note=f"{_N_BATCHES} batches over k ≥ K/4 (K = {Kn}); family-wise α = {tol.MEAN_TEST_ALPHA:g}")
+        res.measure("noisy: max |batch-means t| of the estimation error vs 0", float(np.max(np.abs(te))), t_limit)
         res.details["noise_std_tracking_error"] = tail.std(axis=0).tolist()
     res.reason = ("checked for linear estimators of the form (24); 'any type of state estimator' (e.g. nonlinear) "
                   "is beyond what (25) shows and is not tested")
@@ -328,7 +347,7 @@ def extrapolation_constant(variant):
         last = K - 1 if name == "exact ramp" else K
         sc = tol.scale(a.u[:last]) + tol.scale(tr.KQ @ ref[-1])
         res.measure(f"[{name}] max_k ‖u_k(15) − u_k(17)‖ / scale", float(np.max(np.abs(a.u[:last] - b.u[:last]))) / sc,
-                    tol.ROUNDOFF_RTOL * 10)
+                    tol.LAW_COINCIDENCE_RTOL)
     return _verdict_from_measurements(res, "(15) and (17) differ")
 
 
@@ -371,10 +390,10 @@ def ramp_error(variant):
         traj = simulate(p, tr, ref, variant.x0, law=law)
         dev = np.max(np.linalg.norm(traj.e[tail] - pred[tail], axis=1)) / (slope * (1 + np.linalg.norm(pred[tail]) / slope / K))
         res.measure(f"[{law}] closed form vs simulation: max ‖e_k − (E0 + E1 k)‖ / ‖b‖ (tail)", float(dev),
-                    tol.STEADY_STATE_RTOL * 1e2, note="the derivation is checked, not assumed")
+                    tol.RAMP_FIT_RTOL, note="the derivation is checked, not assumed")
     e_inf = float(np.linalg.norm(e0)) / slope
-    res.measure("‖e∞‖ / ‖slope b‖ per sample (ramp error gain)", e_inf, tol.STEADY_STATE_RTOL * 1e2,
-                note="zero would mean exact ramp tracking")
+    res.measure("‖e∞‖ / ‖slope b‖ per sample (ramp error gain)", e_inf, tol.RAMP_FIT_RTOL,
+                note="zero would mean exact ramp tracking (zero to the accuracy of the fit above)")
     res.measure("‖E1‖ (error growth per sample) / ‖b‖", float(np.linalg.norm(e1)) / slope, relation="info")
     res.details["ramp_error_gain"] = (2 * np.eye(p.r) - tr.F @ tr.KQ
                                       - p.Cr @ np.linalg.solve(np.eye(p.n) - tr.phi,
@@ -383,12 +402,12 @@ def ramp_error(variant):
     if not formula_ok:
         res.verdict = ERROR
         res.reason = "the closed-form ramp error disagrees with simulation: our derivation is wrong"
-    elif e_inf <= tol.STEADY_STATE_RTOL * 1e2 and float(np.linalg.norm(e1)) / slope <= tol.STEADY_STATE_RTOL:
+    elif e_inf <= tol.RAMP_FIT_RTOL and float(np.linalg.norm(e1)) / slope <= tol.RAMP_FIT_RTOL:
         res.verdict = CONFIRMED
     else:
         res.verdict = REFUTED
         growth = float(np.linalg.norm(e1)) / slope
-        kind = "grows without bound (r > m)" if growth > tol.STEADY_STATE_RTOL else "tends to a nonzero constant"
+        kind = "grows without bound (r > m)" if growth > tol.RAMP_FIT_RTOL else "tends to a nonzero constant"
         res.reason = (f"the ramp tracking error {kind}: e∞ = {np.array2string(e0, precision=4)} for slope "
                       f"b = {np.array2string(b, precision=4)} per sample (‖e∞‖/‖b‖ = {e_inf:.4g} samples); "
                       "law (15)/(17) has no internal model of a ramp, so 'well tracked' means bounded, not zero, error")
@@ -430,10 +449,12 @@ def table1(variant):
     u_scale = float(np.max(norms["preview"][0]))
     e_ref_scale = float(two_norm_trapezoid(ref, dt).max())
     for law in LAWS:
-        res.measure(f"[{law}] ‖δroll‖₂ / max input norm", norms[law][0][1] / u_scale, tol.ROUNDOFF_RTOL * 1e3,
-                    note="paper: 3e-16 (round-off)")
-        res.measure(f"[{law}] ‖v error‖₂ / max reference norm", norms[law][1][1] / e_ref_scale, tol.ROUNDOFF_RTOL * 1e3,
-                    note="paper: 1.12e-14 (round-off)")
+        # the stand-in's v reference is 0 because Table I implies it, and the hover model decouples the lateral
+        # channel: these two numbers are round-off by construction, so they are reported, not graded
+        res.measure(f"[{law}] ‖δroll‖₂ / max input norm", norms[law][0][1] / u_scale, relation="info",
+                    note="paper: 3e-16 (round-off); by construction here (v_ref ≡ 0, decoupled lateral channel)")
+        res.measure(f"[{law}] ‖v error‖₂ / max reference norm", norms[law][1][1] / e_ref_scale, relation="info",
+                    note="paper: 1.12e-14 (round-off); by construction here")
     energy = {law: float(np.sum(norms[law][0] ** 2)) for law in LAWS}
     res.measure("Σ‖u‖² (17) / Σ‖u‖² (15)", energy["extrapolation"] / energy["preview"], 1.0, ">=",
                 note="paper: extrapolation uses 'a bit more control energy'")
@@ -441,7 +462,7 @@ def table1(variant):
         if j == 1:
             continue  # round-off level on both sides: relative difference meaningless
         a, b = norms["preview"][1][j], norms["extrapolation"][1][j]
-        res.measure(f"|Δ‖{lab}‖| / ‖{lab}‖ between (15) and (17)", abs(a - b) / max(a, b, 1e-300), TABLE_I_AGREE_RTOL,
+        res.measure(f"|Δ‖{lab}‖| / ‖{lab}‖ between (15) and (17)", abs(a - b) / max(a, b, 1e-300), tol.AGREE_RTOL,
                     note="paper: 'the same good tracking errors'")
     tj = trajs["extrapolation"]
     step = max(1, tj.x.shape[0] // 400)
@@ -453,9 +474,6 @@ def table1(variant):
     return _verdict_from_measurements(res, "a Table I claim does not hold on this model")
 
 
-#: "without significant increase in input energy" (Section IV) read as: energy ratio (17)/(15) ≤ 1 + this
-SIGNIFICANT_ENERGY_INCREASE = 0.10
-_SMOOTH_KINDS = ("ramp", "ramp_then_hold", "sinusoid", "paper")
 #: sample at which the test step of extrapolation_energy jumps from 0 to r∞
 _STEP_AT = 10
 
@@ -464,6 +482,11 @@ _STEP_AT = 10
        "significant increase in input energy; for step-like references the input energy increases significantly.",
        equations="(17)")
 def extrapolation_energy(variant):
+    """Smooth/step is decided by the measured extrapolation error of the reference (``qp.extrapolation_error``,
+    the criterion of ``preview_optimality_gap``), not by its name; "significant" is
+    :data:`~lqt_verify.tolerances.SIGNIFICANT_INCREASE`."""
+    from ..qp import extrapolation_error
+
     res = new_result("extrapolation_energy")
     tr = tracker_or_na(variant, res)
     if tr is None:
@@ -474,8 +497,16 @@ def extrapolation_energy(variant):
     smooth_ok, step_ok, seen_smooth, seen_step = True, True, False, False
     K = variant.horizon
     refs = {"step at k = %d" % _STEP_AT: step(K + 1, variant.r_const, start=_STEP_AT)}
-    refs.update({nm: rf for nm, rf in variant.references.items() if nm in _SMOOTH_KINDS})
+    refs.update(variant.references)
+    limit = 1 + tol.SIGNIFICANT_INCREASE
     for name, ref in refs.items():
+        xerr = extrapolation_error(ref)
+        if not np.isfinite(xerr) or np.max(np.abs(ref - ref[0])) == 0:
+            continue  # a constant reference: (15) = (17) (check extrapolation_constant)
+        smooth = xerr <= tol.SMOOTH_EXTRAPOLATION_RTOL
+        steplike = xerr >= 0.5  # a jump: the second difference is of the size of the reference's range
+        if not (smooth or steplike):
+            continue
         a = simulate(p, tr, ref, variant.x0, law="preview")
         b = simulate(p, tr, ref, variant.x0, law="extrapolation")
         ea = float(np.sum(two_norm_trapezoid(a.u, dt) ** 2))
@@ -483,19 +514,22 @@ def extrapolation_energy(variant):
         na = float(np.linalg.norm(two_norm_trapezoid(a.e, dt)))
         nb = float(np.linalg.norm(two_norm_trapezoid(b.e, dt)))
         ratio = eb / max(ea, 1e-300)
-        rows.append([name, ea, eb, ratio, na, nb])
-        if name in _SMOOTH_KINDS:
+        rows.append([name, "smooth" if smooth else "step-like", xerr, ea, eb, ratio, na, nb])
+        if smooth:
             seen_smooth = True
-            m = res.measure(f"[{name}] input energy (17)/(15)", ratio, 1 + SIGNIFICANT_ENERGY_INCREASE,
-                            note="smooth: no significant increase claimed")
-            smooth_ok &= bool(m.passed)
+            m1 = res.measure(f"[{name}] input energy (17)/(15)", ratio, limit,
+                             note=f"smooth (extrapolation error {xerr:.2g}): no significant increase claimed")
+            m2 = res.measure(f"[{name}] tracking-error norm (17)/(15)", nb / max(na, 1e-300), limit,
+                             note="smooth: 'the same good tracking performance' claimed")
+            smooth_ok &= bool(m1.passed) and bool(m2.passed)
         else:
             seen_step = True
-            m = res.measure(f"[{name}] input energy (17)/(15)", ratio, 1 + SIGNIFICANT_ENERGY_INCREASE, ">",
-                            note="step-like: significant increase claimed")
+            m = res.measure(f"[{name}] input energy (17)/(15)", ratio, limit, ">",
+                            note=f"step-like (extrapolation error {xerr:.2g}): significant increase claimed")
             step_ok &= bool(m.passed)
     res.details["tables"] = [{"title": "Input energy Σ‖u‖² and error norms, (15) vs (17)",
-                              "columns": ["reference", "energy (15)", "energy (17)", "ratio", "‖e‖ (15)", "‖e‖ (17)"],
+                              "columns": ["reference", "kind", "extrapolation error", "energy (15)", "energy (17)",
+                                          "ratio", "‖e‖ (15)", "‖e‖ (17)"],
                               "rows": rows}]
     if not (seen_smooth or seen_step):
         res.verdict = NOT_APPLICABLE
@@ -505,6 +539,7 @@ def extrapolation_energy(variant):
         res.verdict = CONFIRMED
     else:
         res.verdict = REFUTED
-        res.reason = ("smooth references need significantly more input energy under (17)" if not smooth_ok else
+        res.reason = ("on a smooth reference (17) needs significantly more input energy or tracks worse than (15)"
+                      if not smooth_ok else
                       "a step reference does not increase the input energy significantly under (17)")
     return res
