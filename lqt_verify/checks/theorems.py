@@ -496,8 +496,9 @@ def extrapolation_energy(variant):
     rows = []
     smooth_ok, step_ok, seen_smooth, seen_step = True, True, False, False
     K = variant.horizon
-    refs = {"step at k = %d" % _STEP_AT: step(K + 1, variant.r_const, start=_STEP_AT)}
-    refs.update(variant.references)
+    refs = dict(variant.references)
+    if not any(np.isfinite(e := extrapolation_error(r)) and e >= 0.5 for r in refs.values()):
+        refs["step at k = %d" % _STEP_AT] = step(K + 1, variant.r_const, start=_STEP_AT)  # a step-like test signal
     limit = 1 + tol.SIGNIFICANT_INCREASE
     for name, ref in refs.items():
         xerr = extrapolation_error(ref)
