@@ -515,6 +515,13 @@ class LiteralCondition:
         return "bounded-optimal" if self.bounded else "unbounded"
 
 
+def _ell_scale(problem: TrackingProblem, x_inf, u_inf, xt) -> float:
+    """Size of the terms the summand ℓ of (8) is made of near (x∞, u∞):
+    ½(‖Q‖(‖x∞‖ + ‖x̃∞‖)² + ‖R‖‖u∞‖²); round-off in ℓ is ROUNDOFF_RTOL times this."""
+    return max(0.5 * (np.linalg.norm(problem.Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
+                      + np.linalg.norm(problem.R, 2) * np.linalg.norm(u_inf) ** 2), np.finfo(float).tiny)
+
+
 def literal_cost_condition(problem: TrackingProblem, tracker: Tracker, r_inf) -> LiteralCondition:
     """Analytic condition for (8) to be bounded below, and the predicted slope of J_c(N).
 
@@ -549,7 +556,7 @@ def literal_cost_condition(problem: TrackingProblem, tracker: Tracker, r_inf) ->
     an optimal long trajectory goes there, stays, and returns to x∞). :math:`Z^T H Z` is positive
     definite because R > 0 and :math:`(Q^{1/2}, A)` has no unobservable mode at z = 1.
     """
-    n, m = problem.n, problem.m
+    n = problem.n
     r_inf = _vec("r_inf", r_inf, problem.r)
     x_inf, u_inf = steady_state(tracker, r_inf)
     xt = problem.reference_state(r_inf)
@@ -564,9 +571,7 @@ def literal_cost_condition(problem: TrackingProblem, tracker: Tracker, r_inf) ->
     residual = float(np.linalg.norm(g - G.T @ lam) / sc)
     e_inf = problem.Cr @ x_inf - r_inf
     ell_inf = 0.5 * float(e_inf @ problem.Q2 @ e_inf)
-    ell_scale = max(0.5 * (np.linalg.norm(Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
-                           + np.linalg.norm(R, 2) * np.linalg.norm(u_inf) ** 2), np.finfo(float).tiny)
-    ell_tol = tol.ROUNDOFF_RTOL * ell_scale
+    ell_tol = tol.ROUNDOFF_RTOL * _ell_scale(problem, x_inf, u_inf, xt)
     Z = sla.null_space(G)
     H = sla.block_diag(Q, R)
     Hz = Z.T @ H @ Z
@@ -651,11 +656,9 @@ def literal_cost_ladder(problem: TrackingProblem, tracker: Tracker, r_inf, x0,
     ell = centralized_stage_costs(problem, law.x, law.u, r_inf, x_inf, u_inf)
     csum = np.cumsum(ell)
     xt = problem.reference_state(r_inf)
-    ell_scale = max(0.5 * (np.linalg.norm(problem.Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
-                           + np.linalg.norm(problem.R, 2) * np.linalg.norm(u_inf) ** 2), np.finfo(float).tiny)
     limit = float(abs(ell[-1]))
     tail = limit * rho / (1 - rho) if rho < 1 else float("inf")
-    law_finite = limit <= tol.ROUNDOFF_RTOL * ell_scale
+    law_finite = limit <= tol.ROUNDOFF_RTOL * _ell_scale(problem, x_inf, u_inf, xt)
     Jlaw = float(csum[-1]) if law_finite else float("inf")
     partial = np.array([float(csum[N - 1]) for N in hs])
     dx0 = x0 - x_inf

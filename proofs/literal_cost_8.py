@@ -81,7 +81,11 @@ def main(argv=None) -> int:
             abs(cond.predicted_slope - L.slopes[-1]), slope_tol)
     pr.step("verdict: analytic prediction vs numbers", cond.predicted_verdict, L.verdict, None, None,
             holds=cond.predicted_verdict == L.verdict)
-    if pr.failed:  # only the two agreement steps above can fail
+    prim = max(r.primal_residual for r in L.results)
+    if pr.step("max primal residual of the QPs (ours; solver accuracy)", 0.0, prim, prim, tol.QP_RTOL) is False:
+        return pr.verdict("error", "a QP solution is not accurate enough (primal residual above QP_RTOL): its "
+                          "numbers cannot be used to judge the claim")
+    if pr.failed:  # only the two agreement steps above can fail here
         return pr.verdict("error", "the analytic condition and the numbers disagree: the analysis is wrong "
                           "somewhere (see the failing step)")
     if L.verdict == "bounded-optimal":

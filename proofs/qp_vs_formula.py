@@ -59,14 +59,22 @@ def main(argv=None) -> int:
     stats.append(_stats("centered, terminal P", qc))
     d = x0 - x_inf
     Jf = 0.5 * float(d @ t.P @ d)
-    pr.step("centered optimum with terminal P: ½δx0ᵀPδx0 (formula) vs QP cost (recomputed from x, u)", Jf, qc.cost,
-            abs(Jf - qc.cost) / max(abs(Jf), np.finfo(float).tiny), tol.QP_RTOL)
-    pr.step("max_k |u_law(15),k − u_QP,k| / max|u| over all k (terminal P)", 0.0,
-            float(np.max(np.abs(qc.u - law.u))) / usc, float(np.max(np.abs(qc.u - law.u))) / usc, tol.QP_RTOL)
+    agree, accuracy, consistency = [], [], []  # which steps may refute / only make an error
+    value_ok = pr.step("centered optimum with terminal P: ½δx0ᵀPδx0 (formula) vs QP cost (recomputed from x, u)",
+                       Jf, qc.cost, abs(Jf - qc.cost) / max(abs(Jf), np.finfo(float).tiny), tol.QP_RTOL)
+    # ½δx0ᵀPδx0 is also the value of law (15)'s own (feasible) trajectory: a QP above it stopped short
+    (agree if value_ok or qc.cost < Jf else accuracy).append(value_ok)
+    agree.append(pr.step("max_k |u_law(15),k − u_QP,k| / max|u| over all k (terminal P)", 0.0,
+                         float(np.max(np.abs(qc.u - law.u))) / usc, float(np.max(np.abs(qc.u - law.u))) / usc,
+                         tol.QP_RTOL))
+    dobj = abs(qc.objective - qc.cost) / max(abs(qc.cost), np.finfo(float).tiny)
+    accuracy.append(pr.step("solver objective vs cost recomputed from x, u (terminal P; solver accuracy)",
+                            qc.objective, qc.cost, dobj, tol.QP_RTOL))
     qe = qp.centered_qp(p, t, r_inf, x0, N, terminal="equality")
     stats.append(_stats("centered, x_N = x∞", qe))
     du = float(np.max(np.abs(qe.u[:_EARLY] - law.u[:_EARLY]))) / usc
-    pr.step(f"max_k<{_EARLY} |u_law(15),k − u_QP,k| / max|u| (terminal x_N = x∞)", 0.0, du, du, tol.QP_RTOL)
+    agree.append(pr.step(f"max_k<{_EARLY} |u_law(15),k − u_QP,k| / max|u| (terminal x_N = x∞)", 0.0, du, du,
+                         tol.QP_RTOL))
     refs = dict(var.references)
     if refs:
         name, ref = next(iter(refs.items()))
@@ -76,10 +84,12 @@ def main(argv=None) -> int:
         qf = qp.full_preview_qp(p, ref, x0)
         stats.append(_stats(f"full preview (5), '{name}'", qf))
         fh = finite_horizon(p, ref, x0)
-        pr.step(f"full-preview optimum of (5) on '{name}': recursion (7) vs QP", fh.cost, qf.cost,
-                abs(fh.cost - qf.cost) / max(abs(fh.cost), np.finfo(float).tiny), tol.QP_RTOL)
+        # (7) vs an independent solver is a self-consistency check of our code, as in preview_optimality_gap
+        consistency.append(pr.step(f"full-preview optimum of (5) on '{name}': recursion (7) vs QP", fh.cost,
+                                   qf.cost, abs(fh.cost - qf.cost) / max(abs(fh.cost), np.finfo(float).tiny),
+                                   tol.QP_RTOL))
         dd = float(np.max(np.abs(fh.u - qf.u))) / max(float(np.max(np.abs(fh.u))), np.finfo(float).tiny)
-        pr.step("max_k |u_(7),k − u_QP,k| / max|u|", 0.0, dd, dd, tol.QP_RTOL)
+        consistency.append(pr.step("max_k |u_(7),k − u_QP,k| / max|u|", 0.0, dd, dd, tol.QP_RTOL))
     else:
         pr.note("(the variant has no time-varying reference: full-preview comparison skipped)")
     q2 = qp.centered_qp(p, t, r_inf, x_inf + 0.5 * (x0 - x_inf), N, terminal="cost")
@@ -90,10 +100,20 @@ def main(argv=None) -> int:
     w = [max(len(str(row[i])) for row in stats + [cols]) for i in range(len(cols))]
     for row in [cols] + stats:
         print("  " + "  ".join(str(c).ljust(w[i]) for i, c in enumerate(row)))
-    ok = pr.failed == 0
-    return pr.verdict("confirmed" if ok else "refuted",
-                      "every QP agrees with its closed form to QP_RTOL" if ok else
-                      f"{pr.failed} step(s) fail: see above")
+    solved = [qc, qe] + ([qf] if refs else [])
+    prim = max(r.primal_residual for r in solved)
+    accuracy.append(pr.step("max primal residual of the QPs above (ours; solver accuracy)", 0.0, prim, prim,
+                            tol.QP_RTOL))
+    if False in accuracy:
+        return pr.verdict("error", "a QP solution is not accurate enough (or stopped short of the optimum): the "
+                          "agreement steps cannot be judged")
+    if False in consistency:
+        return pr.verdict("error", "the full-preview QP and the recursion (7) disagree: a numerical "
+                          "self-consistency failure, not a property of the paper")
+    if False in agree:
+        return pr.verdict("refuted", f"{agree.count(False)} agreement step(s) fail: the centered QP does not "
+                          "reproduce law (15) (see above)")
+    return pr.verdict("confirmed", "every QP agrees with its closed form to QP_RTOL")
 
 
 if __name__ == "__main__":

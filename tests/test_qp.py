@@ -283,3 +283,81 @@ def test_checks_on_double_integrator():
         res = run_check(cid, v)
         assert res.verdict == CONFIRMED, res.reason
         assert res.details["tables"] and res.details["plots"]
+
+
+# ------------------------------------------------------------------------------------ verdict logic
+def _spoil(monkeypatch, name, spoil):
+    """Wrap qp.<name> so that its answer is spoiled by ``spoil`` (an inaccurate solver, simulated)."""
+    real = getattr(qp, name)
+    monkeypatch.setattr(qp, name, lambda *a, **k: spoil(real(*a, **k)))
+
+
+def _inflate_residual(q):
+    import dataclasses
+
+    return dataclasses.replace(q, primal_residual=1e3 * tol.QP_RTOL)
+
+
+def test_inaccurate_centered_qp_is_an_error_not_a_refutation(monkeypatch):
+    """A failed solver-accuracy measurement (our primal residual) makes ih_vs_centered_qp an error."""
+    import dataclasses
+
+    from lqt_verify.checks import run_check
+    from lqt_verify.results import ERROR
+    from lqt_verify.variants import get_variant
+
+    _spoil(monkeypatch, "centered_agreement",
+           lambda ag: dataclasses.replace(ag, results=tuple(_inflate_residual(q) for q in ag.results)))
+    res = run_check("ih_vs_centered_qp", get_variant("double-integrator"))
+    assert res.verdict == ERROR, res.reason
+    assert "primal residual" in res.reason
+
+
+def test_centered_qp_worse_than_the_law_is_an_error(monkeypatch):
+    """A QP value above ½δx0ᵀPδx0 (the law's own feasible value) is a solver that stopped short: error."""
+    import dataclasses
+
+    from lqt_verify.checks import run_check
+    from lqt_verify.results import ERROR
+    from lqt_verify.variants import get_variant
+
+    def worse(ag):
+        if ag.terminal != "cost":
+            return ag
+        q = ag.results[0]
+        J = q.cost * (1 + 1e3 * tol.QP_RTOL)
+        return dataclasses.replace(ag, results=(dataclasses.replace(q, cost=J, objective=J),))
+
+    _spoil(monkeypatch, "centered_agreement", worse)
+    res = run_check("ih_vs_centered_qp", get_variant("double-integrator"))
+    assert res.verdict == ERROR, res.reason
+    assert "did not reach the optimum" in res.reason
+
+
+def test_inaccurate_literal_qp_is_an_error_not_a_confirmation(monkeypatch):
+    """literal_cost_8 with a failed primal-residual measurement cannot be confirmed."""
+    import dataclasses
+
+    from lqt_verify.checks import run_check
+    from lqt_verify.results import ERROR
+    from lqt_verify.variants import get_variant
+
+    _spoil(monkeypatch, "literal_cost_ladder",
+           lambda L: dataclasses.replace(L, results=tuple(_inflate_residual(q) for q in L.results)))
+    res = run_check("literal_cost_8", get_variant("double-integrator"))
+    assert res.verdict == ERROR, res.reason
+    assert "primal residual" in res.reason
+
+
+def test_inaccurate_preview_qp_is_an_error(monkeypatch):
+    """preview_optimality_gap: a failed primal residual of the full-preview QP is an error."""
+    import dataclasses
+
+    from lqt_verify.checks import run_check
+    from lqt_verify.results import ERROR
+    from lqt_verify.variants import get_variant
+
+    _spoil(monkeypatch, "optimality_gap", lambda g: dataclasses.replace(g, qp=_inflate_residual(g.qp)))
+    res = run_check("preview_optimality_gap", get_variant("double-integrator"))
+    assert res.verdict == ERROR, res.reason
+    assert "primal residual" in res.reason
