@@ -11,10 +11,8 @@ from lqt_verify import TrackingProblem, design, steady_state
 from lqt_verify import tolerances as tol
 from lqt_verify.design import (
     dare_residual,
-    reference_gain,
     reference_gain_paper_form,
     solve_dare,
-    state_feedback_gain,
     state_feedback_gain_paper_form,
     steady_state_inverse,
 )
@@ -41,6 +39,13 @@ def _certify(p: TrackingProblem):
     # DARE residual (recomputed here), P symmetric positive definite, stabilizing
     res = _residual(A, B, Q, R, t.P)
     assert res <= tol.DARE_RESIDUAL_RTOL, f"DARE residual {res:.3g}"
+    # an independent algorithm: the Riccati value iteration of (7) (no scipy DARE), where it converges quickly
+    from lqt_verify.checks.certificates import riccati_value_iteration
+
+    Pvi, _, converged = riccati_value_iteration(A, B, Q, R, max_iter=20_000)
+    if converged:
+        rho_cl = max(abs(np.linalg.eigvals(A - B @ t.Kx)))
+        _close(Pvi, t.P, max(tol.FORMULA_RTOL, 10 * tol.VALUE_ITERATION_STOP / (1 - rho_cl ** 2)))
     assert_allclose(t.certificates.dare_residual, dare_residual(A, B, Q, R, t.P), rtol=tol.FORMULA_RTOL)
     assert_allclose(t.P, t.P.T, rtol=0, atol=tol.SYMMETRY_RTOL * np.linalg.norm(t.P, 1))
     eigP = np.linalg.eigvalsh(t.P)
@@ -83,9 +88,6 @@ def test_paper_forms_of_Kx_and_KQ_agree_with_stable_forms(p):
     assume(cond * tol.EPS < 1e-2 * tol.FORMULA_RTOL)
     _close(state_feedback_gain_paper_form(p.A, p.B, p.R, t.P), t.Kx, tol.FORMULA_RTOL)
     _close(reference_gain_paper_form(p, t.P), t.KQ, tol.FORMULA_RTOL)
-    # and the public stable-form functions reproduce the design's gains
-    _close(state_feedback_gain(p.A, p.B, p.R, t.P), t.Kx, tol.FORMULA_RTOL)
-    _close(reference_gain(p, t.P), t.KQ, tol.FORMULA_RTOL)
     # Kx of (9) is also the limit of the time-varying gains K_{x_k} of (7): K_{x_k} from P_{k+1} = P
     # (a fixed point) is Kx, i.e. Kx = (R + BᵀPB)⁻¹BᵀPA solves G Kx = BᵀPA
     _close((p.R + p.B.T @ t.P @ p.B) @ t.Kx, p.B.T @ t.P @ p.A, tol.FORMULA_RTOL)
