@@ -418,7 +418,9 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
         ``growth[path] = t(16000)/t(2000)`` (or the largest measured pair, labelled),
         ``qp_over_closed[path][N]``, ``compile_over_solve[path][N]``.
     targets : list of dict
-        ``name``, ``measured``, ``limit``, ``passed`` (True/False/None = not measurable), ``detail``.
+        ``name``, ``measured``, ``limit``, ``passed`` (True/False/None = not measured), ``detail``; a
+        growth target whose large N was skipped has ``measured`` None, ``passed`` None and the power-law
+        ``predicted`` value (shown in ``detail`` as a prediction).
     """
     Ns = sN.values
     lo, hi = (2000, 16000) if 2000 in Ns and 16000 in Ns else (Ns[0], Ns[-1])
@@ -457,13 +459,16 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
                             "detail": f"t({g['hi']})/t({g['lo']}) = {g['ratio']:.2f} (linear: {g['hi'] / g['lo']:.0f}, "
                                       f"limit {lim:.2f})"})
         else:
+            # N = hi was skipped: the power law through the largest measured pair is a prediction, not a
+            # measurement, so the target is NOT MEASURED (passed None) and the prediction is shown as such
             implied = g["implied_ratio_8x"]
-            targets.append({"name": f"linear growth: {path}", "measured": implied, "limit": TARGET_GROWTH,
-                            "passed": False if implied > TARGET_GROWTH else None,
+            targets.append({"name": f"linear growth: {path}", "measured": None, "predicted": implied,
+                            "limit": TARGET_GROWTH, "passed": None,
                             "detail": f"not measured at N = {hi} (skipped, see 'skipped'); measured "
                                       f"t({g['hi']})/t({g['lo']}) = {g['ratio']:.2f} for a factor "
-                                      f"{g['hi'] / g['lo']:.0f} in N: growth exponent {g['exponent']:.2f}, "
-                                      f"which would give {implied:.1f} for a factor 8"})
+                                      f"{g['hi'] / g['lo']:.0f} in N: growth exponent {g['exponent']:.2f}; "
+                                      f"predicted (power law, not measured) {implied:.1f} for a factor 8, "
+                                      f"limit {TARGET_GROWTH:g}"})
     N8 = 8000 if 8000 in Ns else Ns[-1]
     e = sN.entries.get("qp_cold", {}).get(N8)
     if e and e.get("solve_time"):

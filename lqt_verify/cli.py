@@ -6,8 +6,14 @@ Sub-commands::
     lqt-verify check (--variant NAME | --model FILE) [--json] [--only CHECK_ID ...]
     lqt-verify report [--all | --variant NAME ... | --model FILE ...] [--out DIR] [--jobs J] [--only ...]
 
-Exit codes: 0 when no check is ``refuted`` or ``error``, 1 when one is (or a numerical failure
-outside the checks), 2 for bad input or usage (a one-line message on stderr, no traceback).
+Exit codes:
+
+* ``check``: 0 when no check is ``refuted`` or ``error``, 1 when one is;
+* ``report``: 0 when every report was written and no check is ``error`` -- a refutation is a
+  result the report records, so it exits 0 --, 1 when a check is ``error`` or a model failed as
+  a whole;
+* any sub-command: 1 for a numerical failure outside the checks (e.g. building the variant), 2 for
+  bad input or usage (a one-line message on stderr, no traceback).
 """
 
 from __future__ import annotations

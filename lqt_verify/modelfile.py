@@ -20,7 +20,7 @@ TOML layout (see ``examples/dc_motor.toml``)::
     Q2 = [100]
     R = [0.01]
     x0 = [0, 0]
-    horizon = 400                      # optional number of steps K (default 300)
+    horizon = 400                      # optional number of steps K (default: settling_horizon, below)
     r_const = [1.0]                    # optional constant reference r∞ (default: last reference sample)
     state_labels = ["angle", "speed"]  # optional, also input_labels, output_labels, tags, notes
 
@@ -33,6 +33,13 @@ TOML layout (see ``examples/dc_motor.toml``)::
     W = [1e-6, 1e-6]
     V = [1e-4]
     # ... or poles = [0.5, 0.6] (complex as "0.5+0.1j"), with optional W/V for simulated noise
+
+Without ``horizon`` the number of steps is
+:func:`lqt_verify.catalogue.settling_horizon` of the model (:math:`\rho(A - BK_x)^K \approx e^{-40}`,
+clipped to [50, :data:`MODEL_HORIZON_CAP`]), so a slow closed loop has settled by the end of the horizon, as Theorems 1–3
+assume; if its DARE cannot be solved, :data:`FALLBACK_HORIZON` steps are used and the variant's notes
+say so. ``horizon``, ``x0`` and ``r_const`` must be finite (``x0`` one value per state, ``r_const``
+one per tracked output).
 
 ``.npz`` and ``.mat`` files hold the same names as arrays (strings and scalars as 0-d or
 1-element arrays); the entries of the tables are flattened as ``reference_kind``,
@@ -99,7 +106,12 @@ REFERENCE_PARAMS: dict[str, tuple[str, ...]] = {
     "sinusoid": ("amplitude", "period", "phase", "offset"),
 }
 ESTIMATOR_KEYS = ("W", "V", "poles")
-DEFAULT_HORIZON = 300
+#: horizon used when the file gives none and settling_horizon() cannot solve the model's DARE
+FALLBACK_HORIZON = 300
+#: largest default horizon. The catalogue caps settling_horizon() at 2000 steps, but a model file is one
+#: user model run once, and a slow loop (e.g. A = 1, B = 0.01, R = 100, Q2 = 1: ρ(φ) = 0.999) needs
+#: ≈ 40 000 steps to reach e^-40; the simulations behind Theorems 1–3 cost O(K n²), seconds at this cap.
+MODEL_HORIZON_CAP = 50_000
 
 
 # ----------------------------------------------------------------------------- errors
@@ -226,7 +238,7 @@ def _check_kind(path, key: str, value, kind: str):
             raise _err(path, key, f"expected a finite number, found {_found(value)}")
         return float(value)
     if kind == "int":
-        if not _is_number(value) or float(value) != int(value) or int(value) < 1:
+        if not _is_number(value) or not math.isfinite(float(value)) or float(value) != int(value) or int(value) < 1:
             raise _err(path, key, f"expected a positive integer, found {_found(value)}")
         return int(value)
     if kind == "labels":
@@ -327,6 +339,36 @@ def _reference(path, table: dict, *, K: int, r: int, dt: float | None) -> tuple[
     return name, ref
 
 
+def _finite_vector(path, key: str, arr: np.ndarray, size: int, what: str) -> np.ndarray:
+    """``arr`` flattened, checked to hold ``size`` finite values (``what`` says what each one is)."""
+    vec = arr.reshape(-1)
+    if vec.shape != (size,):
+        raise _err(path, key, f"expected {size} values ({what}), found shape {arr.shape}")
+    if not np.all(np.isfinite(vec)):
+        bad = [i for i in range(size) if not np.isfinite(vec[i])]
+        raise _err(path, key, f"expected {size} finite values ({what}), found {vec[bad[0]]!r} at index {bad[0]}")
+    return vec
+
+
+def _default_horizon(problem) -> tuple[int, str]:
+    """Horizon of a file without ``horizon``: :func:`~lqt_verify.catalogue.settling_horizon`.
+
+    Returns ``(K, note)``; the note is empty unless the DARE could not be solved, in which case
+    ``K`` is :data:`FALLBACK_HORIZON` (the checks then report the DARE failure themselves).
+    """
+    from .catalogue import settling_horizon
+
+    try:
+        K = settling_horizon(problem, cap=MODEL_HORIZON_CAP)
+    except (LQTError, ValueError, np.linalg.LinAlgError) as exc:
+        return FALLBACK_HORIZON, (f"horizon: no 'horizon' key and settling_horizon() failed ({exc}); "
+                                  f"{FALLBACK_HORIZON} steps used")
+    if K >= MODEL_HORIZON_CAP:
+        return K, (f"horizon: no 'horizon' key and settling_horizon() reached its cap of {MODEL_HORIZON_CAP} "
+                   "steps: the closed-loop transient may not have settled by K (give 'horizon' explicitly)")
+    return K, ""
+
+
 def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
     """Validate a model dictionary (the layout of the TOML file) and build its :class:`Variant`.
 
@@ -377,16 +419,17 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
             problem = TrackingProblem(A=vals["A"], B=vals["B"], Cr=vals["Cr"], dt=dt, **kw)
     except (LQTError, ValueError) as exc:
         raise _wrap_core(path, exc, "A") from None
-    x0 = vals["x0"].reshape(-1)
-    if x0.shape != (problem.n,):
-        raise _err(path, "x0", f"expected {problem.n} values (one per state), found shape {vals['x0'].shape}")
-    K = vals.get("horizon", DEFAULT_HORIZON)
+    x0 = _finite_vector(path, "x0", vals["x0"], problem.n, "one per state")
+    notes = vals.get("notes", "")
+    if "horizon" in vals:
+        K = vals["horizon"]
+    else:
+        K, why = _default_horizon(problem)
+        if why:
+            notes = (notes + "\n" if notes else "") + why
     ref_name, ref = _reference(path, vals["reference"], K=K, r=problem.r, dt=dt)
     if "r_const" in vals:
-        r_const = vals["r_const"].reshape(-1)
-        if r_const.shape != (problem.r,):
-            raise _err(path, "r_const", f"expected {problem.r} values (one per tracked output), "
-                                        f"found shape {vals['r_const'].shape}")
+        r_const = _finite_vector(path, "r_const", vals["r_const"], problem.r, "one per tracked output")
     else:
         r_const = ref[-1].copy()
     estimator = None
@@ -416,7 +459,7 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
     tags = tuple(vals.get("tags", ())) + ("model-file", problem.case)
     return Variant(name=vals["name"], description=vals.get("description", ""), source=problem.source,
                    problem=problem, x0=x0, r_const=r_const, horizon=K, references={ref_name: ref},
-                   estimator=estimator, tags=tags, notes=vals.get("notes", ""))
+                   estimator=estimator, tags=tags, notes=notes)
 
 
 def load_model(path) -> Variant:

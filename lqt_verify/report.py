@@ -29,7 +29,7 @@ import warnings as _warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -232,7 +232,11 @@ def _design_section(variant) -> dict:
         ("cond F", c.cond_F, "≤", tol.MAX_CONDITION, c.cond_F <= tol.MAX_CONDITION),
         ("singular values of F", list(c.singular_values_F), "", None, None),
         ("φ_c(1) = det(I − A + B Kx) (12)", c.det_I_minus_phi, "≠", 0.0, c.det_I_minus_phi != 0),
-        ("cond(I − A + B Kx)", c.cond_I_minus_phi, "≤", tol.MAX_CONDITION, c.cond_I_minus_phi <= tol.MAX_CONDITION),
+        # (12) is judged as design() judges it: by the condition number after row/column equilibration
+        # (a merely badly scaled I − φ is accurate to solve with); the raw one is shown for information
+        ("cond(I − A + B Kx), equilibrated (12)", c.cond_I_minus_phi_equilibrated, "≤", tol.MAX_CONDITION,
+         bool(c.cond_I_minus_phi_equilibrated <= tol.MAX_CONDITION)),
+        ("cond(I − A + B Kx), raw", c.cond_I_minus_phi, "", None, None),
     ]
     if p.r <= p.m:
         certs.append(("‖F M − I‖₂ (22)", c.FM_minus_I, "≤", tol.FM_IDENTITY_RTOL, c.FM_minus_I <= tol.FM_IDENTITY_RTOL))

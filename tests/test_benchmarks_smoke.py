@@ -15,6 +15,8 @@ import sys
 import numpy as np
 import pytest
 
+from lqt_verify import tolerances as tol
+
 _RUN = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks", "run.py")
 
 
@@ -85,3 +87,23 @@ def test_random_problem_is_seeded_and_stabilizable(bench):
     np.testing.assert_array_equal(a.A, b.A)
     tr = design(a)
     assert tr.certificates.spectral_radius < 1 < max(abs(np.linalg.eigvals(a.A)))
+
+
+def test_skipped_size_is_not_measured_even_if_predicted_to_fail(bench):
+    """A path skipped at the large N: its power-law growth (here quadratic, 64 > 10 for a factor 8) is a
+    prediction, shown as such; the target is NOT MEASURED (passed None, measured None), never FAIL."""
+    sw = bench.Sweep(axis="N", values=(2000, 4000, 16000))
+    sw.entries["closed_form"] = {N: {"median": 1e-3 * N / 2000} for N in (2000, 4000, 16000)}
+    sw.entries["ocp_hpipm_cold"] = {2000: {"median": 1.0}, 4000: {"median": 4.0}}  # 16000 skipped
+    _, targets = bench.ratios_and_targets(sw, None)
+    (t,) = [t for t in targets if t["name"] == "linear growth: ocp_hpipm_cold"]
+    assert t["passed"] is None and t["measured"] is None
+    np.testing.assert_allclose(t["predicted"], 8.0 ** 2, rtol=tol.FORMULA_RTOL)  # exponent log(4)/log(2) = 2
+    assert "predicted" in t["detail"] and "not measured" in t["detail"]
+    (c,) = [t for t in targets if t["name"] == "linear growth: closed_form"]
+    np.testing.assert_allclose(c["measured"], 8.0, rtol=tol.FORMULA_RTOL)  # measured pair 2000 → 16000
+    assert c["passed"] is True
+    assert "[NOT MEASURED] linear growth: ocp_hpipm_cold" in bench.format_report(
+        {"sweep_N": {"title": "N", "axis": "N", "rows": [], "skipped": []},
+         "sweep_n": {"title": "n", "axis": "n", "rows": [], "skipped": []},
+         "ratios_raw": {"growth": {}, "qp_over_closed": {}, "compile_over_solve": {}}, "targets": targets})

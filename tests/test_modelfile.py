@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,11 @@ import scipy.linalg as sla
 from numpy.testing import assert_allclose
 
 from lqt_verify import tolerances as tol
+from lqt_verify.checks import run_check
+from lqt_verify.design import design
 from lqt_verify.errors import ModelFileError
-from lqt_verify.modelfile import dump_model, load_model
+from lqt_verify.results import CONFIRMED
+from lqt_verify.modelfile import dump_model, load_model, variant_from_dict
 from lqt_verify.references import ramp_then_hold
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -133,6 +137,13 @@ BAD = [
     ("continuous without dt", _mutated(continuous=True, dt=_DELETE), ".toml", "key 'dt'", "sample time"),
     ("bad estimator key", _mutated(estimator={"gain": 1.0}), ".toml", "key 'estimator.gain'", "expected"),
     ("estimator without C", _mutated(C=_DELETE), ".toml", "key 'C'", "expected"),
+    ("infinite horizon", _mutated(horizon=float("inf")), ".toml", "key 'horizon'", "positive integer"),
+    ("NaN horizon", _mutated(horizon=float("nan")), ".npz", "key 'horizon'", "positive integer"),
+    ("zero horizon", _mutated(horizon=0), ".toml", "key 'horizon'", "positive integer"),
+    ("NaN in x0", _mutated(x0=[0.1, float("nan"), 0.3]), ".toml", "key 'x0'", "finite"),
+    ("inf in x0 mat", _mutated(x0=[0.1, 0.2, float("-inf")]), ".mat", "key 'x0'", "finite"),
+    ("inf in r_const", _mutated(r_const=[1.0, float("inf")]), ".toml", "key 'r_const'", "finite"),
+    ("wrong shape r_const", _mutated(r_const=[1.0, 2.0, 3.0]), ".npz", "key 'r_const'", "expected 2 values"),
     ("malformed TOML", 'name = "x"\nA = [[1, 2]]\nB = = 3\n', ".toml", "malformed TOML", "line 3"),
 ]
 
@@ -189,3 +200,26 @@ def test_npz_one_element_arrays_and_mat_structs(tmp_path):
         assert_allclose(next(iter(v.references.values())), next(iter(load_model(
             _write(tmp_path, MODEL, ".toml")).references.values())), rtol=tol.FORMULA_RTOL)
         assert v.estimator.kind == "kalman"
+
+
+#: a slow scalar loop: φ = 1 − 0.01 K_x with ρ(φ) ≈ 0.999, far from settled after 300 or 2000 steps
+SLOW = {"name": "slow", "A": [[1.0]], "B": [[0.01]], "Cr": [[1.0]], "Q1": [0.0], "Q2": [1.0], "R": [100.0],
+        "x0": [0.0], "reference": {"kind": "constant", "value": 1.0}}
+
+
+@pytest.mark.parametrize("data", [SLOW, _mutated(horizon=_DELETE)], ids=["slow", "roundtrip-3x2"])
+def test_default_horizon_settles(data):
+    """Without 'horizon' the closed-loop transient ρ(φ)^K has decayed to e^-40 (and K is the least such)."""
+    v = variant_from_dict(data)
+    rho = float(np.max(np.abs(np.linalg.eigvals(design(v.problem).phi))))
+    decay = v.horizon * -math.log(rho)  # −ln ρ^K, from the designed φ (independent of settling_horizon)
+    assert decay >= 40.0 * (1 - tol.FORMULA_RTOL) or v.horizon == 50, (v.horizon, rho)
+    assert v.horizon == 50 or (v.horizon - 1) * -math.log(rho) < 40.0 * (1 + tol.FORMULA_RTOL), (v.horizon, rho)
+    assert v.references["constant" if data is SLOW else "ramp_then_hold"].shape == (v.horizon + 1, v.problem.r)
+    assert v.notes == ""
+
+
+def test_default_horizon_makes_theorem1_measurable():
+    """A true theorem on a slow model: with the default horizon, Theorem 1 is confirmed."""
+    res = run_check("thm1_stability", variant_from_dict(SLOW))
+    assert res.verdict == CONFIRMED, res.reason

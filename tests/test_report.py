@@ -250,3 +250,19 @@ def test_design_failure_is_shown(tmp_path):
     assert "design(problem) failed" in raw and "RankDeficientFError" in raw
     assert "closed loop A − B Kx" in raw and "relative DARE residual (9)" in raw
     assert raw.count("<svg") == 1  # the eigenvalue plot; no tracking plot without a tracker
+
+
+def test_certificate_table_grades_12_as_design_does():
+    """darex-12 has a merely badly scaled I − φ (raw cond ≈ 1e12 > MAX_CONDITION, equilibrated ≈ 2.4):
+    design() accepts it, so the graded (12) row must pass and the raw condition number is information only."""
+    v = get_variant("darex-12")
+    tracker = design(v.problem)  # accepted: (12) holds
+    M = np.eye(v.problem.n) - tracker.phi
+    assert np.linalg.cond(M) > tol.MAX_CONDITION  # the raw number alone would have failed the row
+    rows = {c["name"]: c for c in report._design_section(v)["certificates"]}
+    graded = rows["cond(I − A + B Kx), equilibrated (12)"]
+    assert graded["passed"] is True and graded["tolerance"] == tol.MAX_CONDITION
+    assert graded["value"] <= tol.MAX_CONDITION < np.linalg.cond(M)
+    raw = rows["cond(I − A + B Kx), raw"]
+    assert raw["passed"] is None and raw["tolerance"] is None
+    assert all(c["passed"] in (True, None) for c in rows.values()), rows
