@@ -1,68 +1,69 @@
-"""The finite-horizon recursion (7) against a CasADi solver of the OCP (3).
+"""The finite-horizon recursion (7) against CasADi solvers of the OCP (3).
 
-    python proofs/casadi_vs_recursion.py --solver hpipm --model quadrotor --horizon 150
+    python proofs/casadi_vs_recursion.py --model quadrotor --horizon 150            # every solver of the check
+    python proofs/casadi_vs_recursion.py --solver hpipm --solver ipopt --horizon 150
 
-Prints, per quantity, the formula value (recursion (7)), the solver value, their difference, the tolerance and
-the verdict, then the solver statistics. All logic lives in lqt_verify.ocp.
+Prints, per solver, the formula value (recursion (7)), the solver value, their difference, the tolerance; then the
+solvers against each other; then the verdict of :func:`lqt_verify.checks.solvers_casadi.compare_with_recursion`
+(the rule of the check ``fh_recursion_vs_casadi``): confirmed when every solver that succeeded agrees with (7);
+refuted only when at least two solvers agree with each other and all differ from (7); error otherwise (a solver
+failure or a solver inaccuracy is no evidence about (7)). With a single ``--solver`` a disagreement is an error.
+Exit code: 0 confirmed, 1 refuted or error, 2 a requested solver does not load. All logic lives in
+lqt_verify.ocp and lqt_verify.checks.solvers_casadi.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
 
-from lqt_verify.checks.solvers_casadi import pick_reference
-from lqt_verify.finite_horizon import finite_horizon
-from lqt_verify.ocp import SOLVERS, available_solvers, solve_finite_horizon_ocp
+from lqt_verify.checks.solvers_casadi import (MIN_AGREEING_SOLVERS, check_solvers, compare_with_recursion,
+                                              pick_reference)
+from lqt_verify.ocp import SOLVERS, available_solvers
+from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 from lqt_verify.tolerances import OCP_PRIMAL_RTOL
-from lqt_verify.variants import get_variant, variant_names
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--solver", default="hpipm", choices=SOLVERS)
-    ap.add_argument("--model", default="double-integrator", help=f"one of {variant_names()}")
+    ap = model_argument_parser(__doc__.split("\n")[0], default_model="double-integrator")
+    ap.add_argument("--solver", action="append", choices=SOLVERS, default=None,
+                    help="a CasADi solver (repeatable; default: those of the check fh_recursion_vs_casadi)")
     ap.add_argument("--horizon", type=int, default=150, help="N (the reference is cut to N + 1 samples)")
     args = ap.parse_args(argv)
-    if args.solver not in available_solvers():
-        print(f"solver {args.solver} does not load here; available: {available_solvers()}")
+    solvers = args.solver or check_solvers()
+    missing = [s for s in solvers if s not in available_solvers()]
+    if missing or not solvers:
+        print(f"solver(s) {missing} do not load here; available: {available_solvers()}")
         return 2
-    v = get_variant(args.model)
+    v = load_variant_arg(args.model)
     p = v.problem
     ref_name, ref = pick_reference(v, args.horizon)
-    N = ref.shape[0] - 1
-    fh = finite_horizon(p, ref, v.x0)
-    sol = solve_finite_horizon_ocp(p, ref, v.x0, solver=args.solver)
-    u_scale = float(np.max(np.abs(fh.u)))
-    rows = [
-        ("max|u| (scale)", u_scale, float(np.max(np.abs(sol.u))), None, None),
-        ("max|Δu| / max|u|", 0.0, None, float(np.max(np.abs(sol.u - fh.u))) / u_scale, sol.tolerance),
-        ("max|Δx| / max|x|", 0.0, None, float(np.max(np.abs(sol.x - fh.x))) / float(np.max(np.abs(fh.x))),
-         sol.tolerance),
-        ("cost (3), rel. diff", fh.cost, sol.cost, abs(sol.cost - fh.cost) / abs(fh.cost), sol.tolerance),
-        ("solver objective, rel. diff", fh.cost, sol.solver_objective,
-         abs(sol.solver_objective - fh.cost) / abs(fh.cost), sol.tolerance),
-        ("primal residual (ours)", 0.0, sol.primal_residual, sol.primal_residual, OCP_PRIMAL_RTOL),
-    ]
-    print(f"model {v.name} (n={p.n}, m={p.m}, r={p.r}, case {p.case}), N = {N}, reference '{ref_name}', "
-          f"solver casadi-{args.solver}")
-    print(f"{'quantity':30s} {'formula (7)':>16s} {'solver':>16s} {'difference':>12s} {'tolerance':>10s}  verdict")
-    ok_all = True
-    for name, f, s, d, t in rows:
-        fs = f"{f:16.10g}" if f is not None else " " * 16
-        ss = f"{s:16.10g}" if s is not None else " " * 16
-        ds = f"{d:12.3e}" if d is not None else " " * 12
-        ts = f"{t:10.1e}" if t is not None else " " * 10
-        verdict = "" if d is None else ("agree" if d <= t else "DISAGREE")
-        ok_all &= d is None or d <= t
-        print(f"{name:30s} {fs} {ss} {ds} {ts}  {verdict}")
-    print(f"\nsolver statistics: success={sol.success} return_status={sol.return_status!r} "
-          f"iterations={sol.iterations} solve_time={sol.solve_time:.4f} s")
-    print(f"  stats: {sol.stats}")
-    print("\nverdict: the recursion (7) is the optimum of (3)" if ok_all else "\nverdict: DISAGREEMENT")
-    return 0 if ok_all else 1
+    pr = ProofPrinter(f"Recursion (7) vs CasADi OCP of (3) — {v.name}",
+                      "the finite-horizon recursion (7) gives the exact optimum of the cost (3) over N steps.")
+    pr.note(f"model {v.name} (n={p.n}, m={p.m}, r={p.r}, case {p.case}), N = {ref.shape[0] - 1}, reference "
+            f"'{ref_name}', solvers {', '.join('casadi-' + s for s in solvers)}; relative differences are "
+            "to max|u_(7)| and J_(7).")
+    cmp_ = compare_with_recursion(p, ref, v.x0, solvers=solvers,
+                                  min_solvers=min(MIN_AGREEING_SOLVERS, len(solvers)))
+    fh = cmp_.fh
+    for c in cmp_.per_solver:
+        sol = cmp_.solutions[c.solver]
+        pr.step(f"{c.solver}: max|u| (formula (7) vs solver), max|Δu| / max|u|", float(np.max(np.abs(fh.u))),
+                float(np.max(np.abs(sol.u))), c.du, c.tolerance)
+        pr.step(f"{c.solver}: cost (3), |ΔJ| / J", fh.cost, sol.cost, c.dj, c.tolerance)
+        pr.step(f"{c.solver}: solver's own objective, |ΔJ| / J", fh.cost, sol.solver_objective,
+                abs(sol.solver_objective - fh.cost) / max(abs(fh.cost), np.finfo(float).tiny), None, holds=None)
+        pr.step(f"{c.solver}: primal residual (ours; the solve raises above {OCP_PRIMAL_RTOL:.0e})", None,
+                sol.primal_residual, None, None, holds=None)
+        pr.note(f"    statistics: success={sol.success} return_status={sol.return_status!r} "
+                f"iterations={sol.iterations} solve_time={sol.solve_time:.4f} s")
+    for c in cmp_.pairs:
+        pr.step(f"{c.a} vs {c.b}: max|u_a − u_b| / max|u| (tolerance tol_a + tol_b)", None, None, c.du, c.tolerance)
+        pr.step(f"{c.a} vs {c.b}: |J_a − J_b| / J", None, None, c.dj, c.tolerance)
+    for s, exc in cmp_.failed.items():
+        pr.note(f"{s} failed (not counted): {exc}")
+    return pr.verdict(cmp_.verdict, cmp_.reason)
 
 
 if __name__ == "__main__":

@@ -213,6 +213,10 @@ def test_checks_on_double_integrator():
     r1 = run_check("fh_recursion_vs_casadi", v)
     assert r1.verdict == CONFIRMED, r1.reason
     assert len(r1.details["tables"][0]["rows"]) >= 3
+    # the primal residual cannot fail here (the solve raises above it): reported as info, not graded
+    prim = [m for m in r1.measurements if "primal residual" in m.name]
+    assert prim and all(m.relation == "info" and m.passed is None for m in prim)
+    assert all(m.passed is not False for m in r1.measurements)  # confirmed: no graded number failed
     # the structure verdict follows from the recursion's own numbers: Δv_0 ≠ 0 for a change after r_2
     _, ra = pick_reference(v, STRUCTURE_HORIZON)
     rb = ra.copy()
@@ -221,3 +225,91 @@ def test_checks_on_double_integrator():
     r2 = run_check("fh_structure_6", v)
     expected = REFUTED if np.max(np.abs(dv0)) > tol.CASADI_HPIPM_RTOL * 1e3 else CONFIRMED
     assert r2.verdict == expected, r2.reason
+
+
+# ------------------------------------------------------------------ verdict rules of the CasADi checks
+def _fake_solvers(monkeypatch, problem, ref, x0, perturb):
+    """Replace the CasADi solve by (7)'s optimum moved by ``perturb[solver]`` (relative to max|u|); a solver
+    mapped to None raises SolverError."""
+    from types import SimpleNamespace
+
+    from lqt_verify.checks import solvers_casadi as sc
+
+    fh = finite_horizon(problem, ref, x0)
+    scale = float(np.max(np.abs(fh.u)))
+
+    def fake(p, r, a, *, solver):
+        d = perturb[solver]
+        if d is None:
+            raise SolverError(f"casadi-{solver}: forced failure", backend=f"casadi-{solver}", status="forced")
+        u = fh.u.copy()
+        u[0] += d * scale
+        return SimpleNamespace(u=u, cost=fh.cost * (1 + d), tolerance=solver_tolerance(solver))
+
+    monkeypatch.setattr(sc, "solve_finite_horizon_ocp", fake)
+    return sc.compare_with_recursion(problem, ref, x0, solvers=list(perturb))
+
+
+def _small():
+    p, N = MODELS["square"]
+    return p, sinusoid(N + 1, np.ones(p.r), period=30, r=p.r), np.linspace(-1.0, 1.0, p.n)
+
+
+def test_recursion_verdict_rules(monkeypatch):
+    """(7) refuted only by solvers that agree with each other and all differ from (7); else error."""
+    from lqt_verify.results import ERROR
+
+    p, ref, x0 = _small()
+    t_o, t_h = solver_tolerance("osqp"), solver_tolerance("hpipm")
+    cases = [
+        ({"osqp": 0.0, "hpipm": 0.0, "ipopt": 0.0}, CONFIRMED, "agree with (7)"),
+        # one solver (ADMM) reports success but is off: the others agree with (7) -> no evidence against (7)
+        ({"osqp": 100 * t_o, "hpipm": 0.0, "ipopt": 0.0}, ERROR, "disagree among themselves"),
+        # every solver finds the same other optimum
+        ({"osqp": 1e3 * t_o, "hpipm": 1e3 * t_o, "ipopt": 1e3 * t_o}, REFUTED, "agree with each other"),
+        # all off (7) but scattered
+        ({"osqp": 1e3 * t_o, "hpipm": -1e3 * t_o}, ERROR, "disagree among themselves"),
+        # mutually consistent, but one of them agrees with (7): inconclusive
+        ({"hpipm": 0.0, "fatrop": 1.5 * t_h}, ERROR, "inconclusive"),
+        # too few successes
+        ({"osqp": None, "hpipm": 0.0}, ERROR, "solver failure"),
+        ({"osqp": None, "hpipm": None}, ERROR, "solver failure"),
+    ]
+    for perturb, verdict, word in cases:
+        cmp_ = _fake_solvers(monkeypatch, p, ref, x0, perturb)
+        assert cmp_.verdict == verdict, (perturb, cmp_.reason)
+        assert word in cmp_.reason, cmp_.reason
+    # the pair tolerance is the sum of the two (triangle inequality): accurate solvers always pass it
+    cmp_ = _fake_solvers(monkeypatch, p, ref, x0, {"hpipm": 0.9 * t_h, "fatrop": -0.9 * t_h})
+    assert cmp_.verdict == CONFIRMED and all(c.agrees for c in cmp_.pairs), cmp_.reason
+
+
+def test_single_solver_cannot_refute(monkeypatch):
+    from lqt_verify.checks import solvers_casadi as sc
+    from lqt_verify.results import ERROR
+
+    p, ref, x0 = _small()
+    for d, verdict in ((0.0, CONFIRMED), (1e3 * solver_tolerance("hpipm"), ERROR)):
+        _fake_solvers(monkeypatch, p, ref, x0, {"hpipm": d})  # installs the fake
+        cmp_ = sc.compare_with_recursion(p, ref, x0, solvers=["hpipm"], min_solvers=1)
+        assert cmp_.verdict == verdict, cmp_.reason
+
+
+def test_structure_verdict_rules():
+    """(6)/(7) refuted only when (7) explains the solver's difference; confirmed only if nothing graded failed."""
+    from types import SimpleNamespace
+
+    from lqt_verify.checks.solvers_casadi import structure_verdict
+    from lqt_verify.results import ERROR
+
+    def st(violation, prediction_error, t=1e-9):
+        return SimpleNamespace(k=0, solver="hpipm", violation=violation, prediction_error=prediction_error,
+                               tolerance=t, refuted=violation > t, u_scale=1.0, du_ocp=np.array([violation]),
+                               claim_du=np.zeros(1))
+
+    assert structure_verdict([st(1.0, 1e-14)])[0] == REFUTED
+    assert structure_verdict([st(1e-14, 1e-14), st(1.0, 1e-14)])[0] == REFUTED
+    assert structure_verdict([st(1.0, 1e-3)])[0] == ERROR  # violated, but (7) does not explain it either
+    assert structure_verdict([st(1e-14, 1e-3)])[0] == ERROR  # the claim holds but solver and (7) disagree
+    assert structure_verdict([st(1e-14, 1e-14), st(1e-14, 1e-14)])[0] == CONFIRMED
+
