@@ -386,6 +386,11 @@ def ramp_error(variant):
     pred = e0[None, :] + kk[:, None] * e1[None, :]
     slope = max(float(np.linalg.norm(b)), np.finfo(float).tiny)
     tail = slice(int(0.8 * K), K)  # skip the held last sample of the preview law
+    decay = float(np.linalg.norm(np.linalg.matrix_power(tr.phi, int(0.8 * K)), 2))
+    if decay > tol.RAMP_FIT_RTOL:
+        res.reason = (f"horizon K = {K} too short to decide: the transient factor ‖φ^(0.8K)‖ = {decay:.3g} has not "
+                      f"decayed below {tol.RAMP_FIT_RTOL:g} on the compared tail; give the model a longer horizon")
+        return res  # verdict stays error
     for law in LAWS:
         traj = simulate(p, tr, ref, variant.x0, law=law)
         dev = np.max(np.linalg.norm(traj.e[tail] - pred[tail], axis=1)) / (slope * (1 + np.linalg.norm(pred[tail]) / slope / K))
