@@ -77,6 +77,14 @@ class CheckResult:
         self.measurements.append(m)
         return m
 
+    def failed(self) -> list[Measurement]:
+        """The graded measurements that fail their tolerance (``passed is False``)."""
+        return [m for m in self.measurements if m.passed is False]
+
+    def all_passed(self) -> bool:
+        """True when no graded measurement fails (``info`` measurements are not graded)."""
+        return not self.failed()
+
     def as_dict(self) -> dict:
         return {"id": self.id, "claim": self.claim, "equations": self.equations, "verdict": self.verdict,
                 "variant": self.variant, "reason": self.reason,

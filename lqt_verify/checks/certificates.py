@@ -59,7 +59,7 @@ def dare_certificate(variant):
         res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, relation="info",
                     note=f"value iteration of (7) did not converge in {iters} iterations (ρ(φ) = {rho:.8g}): "
                          "no independent P; the residual certificate alone decides")
-    res.verdict = CONFIRMED if all(m.passed for m in res.measurements if m.passed is not None) else REFUTED
+    res.verdict = CONFIRMED if res.all_passed() else REFUTED
     if res.verdict == REFUTED:
         res.reason = "a DARE certificate failed: see the measurements"
     return res
@@ -86,7 +86,7 @@ def closed_loop_stable(variant):
     res.measure("Lyapunov residual ‖φᵀXφ − X + I‖/(1+‖X‖)", lyap_res, tol.FORMULA_RTOL * p.n)
     res.measure("min eig(X) of the Lyapunov certificate", float(np.linalg.eigvalsh(0.5 * (X + X.T))[0]), 0.0, ">")
     res.details["eigenvalues"] = {"re": eig.real.tolist(), "im": eig.imag.tolist()}
-    ok = all(m.passed for m in res.measurements if m.passed is not None)
+    ok = res.all_passed()
     res.verdict = CONFIRMED if ok else REFUTED
     if not ok:
         res.reason = f"closed loop not certified stable: ρ = {rho:.6g}"
@@ -119,7 +119,7 @@ def eq12_nonsingular(variant):
     if not consistent.passed:
         res.verdict = ERROR
         res.reason = "det(I − φ) and the characteristic polynomial at z = 1 disagree numerically: cannot decide"
-    elif well.passed and all(m.passed for m in res.measurements if m.passed is not None):
+    elif well.passed and res.all_passed():
         res.verdict = CONFIRMED
     elif dist1 > 0 and not well.passed:
         res.verdict = CONDITIONAL

@@ -28,15 +28,10 @@ PAPER_TABLE_I = {
 _N_BATCHES = 20
 
 
-def _all_passed(res) -> bool:
-    return all(m.passed for m in res.measurements if m.passed is not None)
-
-
 def _verdict_from_measurements(res, fail_reason: str):
-    res.verdict = CONFIRMED if _all_passed(res) else REFUTED
+    res.verdict = CONFIRMED if res.all_passed() else REFUTED
     if res.verdict == REFUTED and not res.reason:
-        failed = [m.name for m in res.measurements if m.passed is False]
-        res.reason = f"{fail_reason}: failed {failed}"
+        res.reason = f"{fail_reason}: failed {[m.name for m in res.failed()]}"
     return res
 
 
@@ -322,10 +317,10 @@ def thm3_separation(variant):
         res.details["noise_std_tracking_error"] = tail.std(axis=0).tolist()
     res.reason = ("checked for linear estimators of the form (24); 'any type of state estimator' (e.g. nonlinear) "
                   "is beyond what (25) shows and is not tested")
-    ok = _all_passed(res)
+    ok = res.all_passed()
     res.verdict = CONFIRMED if ok else REFUTED
     if not ok:
-        res.reason = "separation failed: " + ", ".join(m.name for m in res.measurements if m.passed is False)
+        res.reason = "separation failed: " + ", ".join(m.name for m in res.failed())
     return res
 
 
