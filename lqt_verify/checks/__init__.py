@@ -13,6 +13,7 @@ Report conventions for ``CheckResult.details`` (rendered generically by the HTML
 
 from __future__ import annotations
 
+import functools
 import time
 import traceback
 from typing import Callable, Iterable
@@ -25,14 +26,38 @@ __all__ = ["check", "CHECKS", "check_ids", "run_check", "run_checks"]
 CHECKS: dict[str, tuple[Callable, str, str]] = {}
 
 
-def check(check_id: str, *, claim: str, equations: str):
-    """Decorator registering a check function under ``check_id``."""
+def check(check_id: str, *, claim: str, equations: str, needs: str | None = None):
+    """Decorator registering a check under ``check_id``; the registered callable takes ``(variant)``.
+
+    The decorated function receives a fresh result for ``check_id`` (verdict ``error`` until it sets one) and,
+    with ``needs``, what it depends on — computed here once, for every check alike:
+
+    * ``needs=None``: ``fn(variant, res)``;
+    * ``needs="tracker"``: ``fn(variant, res, tracker)`` with ``design(variant.problem)``; when the tracker of
+      (9)/(14) does not exist the result is ``not-applicable`` with the reason and ``fn`` is not called;
+    * ``needs="partial"``: ``fn(variant, res, partial)`` with
+      :func:`~lqt_verify.checks._common.partial_design` (P, Kx, φ, F even where (14) fails); when the DARE
+      itself fails the result stays ``error`` with the reason.
+    """
+    if needs not in (None, "tracker", "partial"):
+        raise ValueError(f"needs: expected None, 'tracker' or 'partial', found {needs!r}")
 
     def deco(fn):
         if check_id in CHECKS:
             raise ValueError(f"check {check_id!r} registered twice")
-        CHECKS[check_id] = (fn, claim, equations)
-        return fn
+
+        @functools.wraps(fn)
+        def run(variant):
+            from ._common import new_result, partial_design_or_error, tracker_or_na
+
+            res = new_result(check_id)
+            if needs is None:
+                return fn(variant, res)
+            dep = tracker_or_na(variant, res) if needs == "tracker" else partial_design_or_error(variant.problem, res)
+            return res if dep is None else fn(variant, res, dep)
+
+        CHECKS[check_id] = (run, claim, equations)
+        return run
 
     return deco
 

@@ -10,7 +10,6 @@ from .. import tolerances as tol
 from ..design import dare_residual, equilibrated_condition
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from . import check
-from ._common import new_result, partial_design_or_error
 
 #: iterations allowed for the independent Riccati value iteration
 _MAX_RICCATI_ITERATIONS = 200_000
@@ -36,13 +35,9 @@ def riccati_value_iteration(A, B, Q, R, *, rtol: float = tol.VALUE_ITERATION_STO
 
 
 @check("dare_certificate", claim="P of (9) solves the DARE and is the limit of the finite-horizon recursion (7); "
-       "P is positive semidefinite.", equations="(7), (9)")
-def dare_certificate(variant):
-    res = new_result("dare_certificate")
+       "P is positive semidefinite.", equations="(7), (9)", needs="partial")
+def dare_certificate(variant, res, d):
     p = variant.problem
-    d = partial_design_or_error(p, res)
-    if d is None:
-        return res
     resid = dare_residual(p.A, p.B, p.Q, p.R, d.P)
     res.measure("relative DARE residual", resid, tol.DARE_RESIDUAL_RTOL)
     eigP = np.linalg.eigvalsh(d.P)
@@ -66,13 +61,9 @@ def dare_certificate(variant):
 
 
 @check("closed_loop_stable", claim="The LQ state feedback places all closed-loop poles of φ = A − B·Kx strictly "
-       "inside the unit circle.", equations="(9), (12)")
-def closed_loop_stable(variant):
-    res = new_result("closed_loop_stable")
+       "inside the unit circle.", equations="(9), (12)", needs="partial")
+def closed_loop_stable(variant, res, d):
     p = variant.problem
-    d = partial_design_or_error(p, res)
-    if d is None:
-        return res
     eig = np.linalg.eigvals(d.phi)
     rho = float(np.max(np.abs(eig)))
     res.measure("spectral radius ρ(A − B·Kx)", rho, 1 - tol.STABILITY_MARGIN, "<")
@@ -94,13 +85,9 @@ def closed_loop_stable(variant):
 
 
 @check("eq12_nonsingular", claim="det(I − A + B·Kx) ≠ 0, so the steady state (11) exists; it equals the "
-       "closed-loop characteristic polynomial at z = 1.", equations="(11), (12)")
-def eq12_nonsingular(variant):
-    res = new_result("eq12_nonsingular")
+       "closed-loop characteristic polynomial at z = 1.", equations="(11), (12)", needs="partial")
+def eq12_nonsingular(variant, res, d):
     p = variant.problem
-    d = partial_design_or_error(p, res)
-    if d is None:
-        return res
     lam = np.linalg.eigvals(d.phi)
     dist1 = float(np.min(np.abs(1.0 - lam)))
     res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, 0.0, ">")
@@ -147,13 +134,9 @@ def rosenbrock_rank_at_one(problem) -> tuple[int, np.ndarray]:
 
 
 @check("rank_F", claim="rank(F) = min(r, m) for F = C_r (I − A + B·Kx)^-1 B (Section IV, after (14)).",
-       equations="(14)")
-def rank_F(variant):
-    res = new_result("rank_F")
+       equations="(14)", needs="partial")
+def rank_F(variant, res, d):
     p = variant.problem
-    d = partial_design_or_error(p, res)
-    if d is None:
-        return res
     if d.F is None:
         res.verdict = NOT_APPLICABLE
         res.reason = f"F of (14) cannot be formed: {d.error}"

@@ -13,7 +13,6 @@ from ..ocp import RICCATI_SOLVERS, available_solvers, solve_finite_horizon_ocp, 
 from ..references import sinusoid
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED, CheckResult
 from . import check
-from ._common import new_result
 
 __all__ = ["fh_recursion_vs_casadi", "fh_structure_6", "pick_reference", "check_solvers", "compare_with_recursion",
            "structure_verdict", "SolverComparison", "RecursionComparison", "CHECK_HORIZON", "STRUCTURE_HORIZON",
@@ -202,8 +201,7 @@ def compare_with_recursion(problem, reference, x0, *, solvers=None,
 
 @check("fh_recursion_vs_casadi", claim="The finite-horizon recursion (7) gives the exact optimum of the cost (3) "
        "over N steps (checked against CasADi solvers: OSQP, HPIPM/FATROP, Ipopt).", equations="(3), (5), (7)")
-def fh_recursion_vs_casadi(variant) -> CheckResult:
-    res = new_result("fh_recursion_vs_casadi")
+def fh_recursion_vs_casadi(variant, res) -> CheckResult:
     p = variant.problem
     solvers = check_solvers()
     if not solvers:
@@ -278,8 +276,7 @@ def structure_verdict(results) -> tuple[str, str]:
 @check("fh_structure_6", claim="The finite-horizon optimal input has the form u_k = −K_{x_k} x_k + K_{Q_k} r_{k+1} "
        "− K_{S_k} r_{k+2} with reference-independent gains, i.e. it depends on the reference only through "
        "r_{k+1} and r_{k+2}.", equations="(6), (7)")
-def fh_structure_6(variant) -> CheckResult:
-    res = new_result("fh_structure_6")
+def fh_structure_6(variant, res) -> CheckResult:
     p = variant.problem
     avail = available_solvers()
     order = [s for s in ("hpipm", "fatrop", "ipopt", "osqp") if s in avail]

@@ -15,7 +15,6 @@ from ..design import steady_state
 from .. import tolerances as tol
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from . import check
-from ._common import new_result, tracker_or_na
 
 __all__ = ["ih_vs_centered_qp", "literal_cost_8", "preview_optimality_gap", "centered_horizons",
            "PREVIEW_QP_MAX_STEPS"]
@@ -79,12 +78,8 @@ def _confirm_or_error(res) -> None:
 
 @check("ih_vs_centered_qp", claim="For a constant reference, law (15) is the LQ-optimal controller about its "
        "steady state: u_k = u∞ − Kx(x_k − x∞) minimizes the centered cost (Clarabel QP).",
-       equations="(9), (15), (21)")
-def ih_vs_centered_qp(variant):
-    res = new_result("ih_vs_centered_qp")
-    t = tracker_or_na(variant, res)
-    if t is None:
-        return res
+       equations="(9), (15), (21)", needs="tracker")
+def ih_vs_centered_qp(variant, res, t):
     p = variant.problem
     r_inf, x0 = variant.r_const, variant.x0
     hs, capped = centered_horizons(float(t.certificates.spectral_radius))
@@ -151,12 +146,8 @@ def ih_vs_centered_qp(variant):
 
 
 @check("literal_cost_8", claim="Law (15) makes the centralized cost (8) finite and is its minimizer.",
-       equations="(8), Section IV")
-def literal_cost_8(variant):
-    res = new_result("literal_cost_8")
-    t = tracker_or_na(variant, res)
-    if t is None:
-        return res
+       equations="(8), Section IV", needs="tracker")
+def literal_cost_8(variant, res, t):
     p = variant.problem
     r_inf, x0 = variant.r_const, variant.x0
     cond = qp.literal_cost_condition(p, t, r_inf)
@@ -245,12 +236,8 @@ def literal_cost_8(variant):
 
 @check("preview_optimality_gap", claim="Section VI: law (17) gives the same good tracking performance as the "
        "preview law (15) for smooth signals; both compared with the full-preview optimum of (5).",
-       equations="(5), (7), (15), (17)")
-def preview_optimality_gap(variant):
-    res = new_result("preview_optimality_gap")
-    t = tracker_or_na(variant, res)
-    if t is None:
-        return res
+       equations="(5), (7), (15), (17)", needs="tracker")
+def preview_optimality_gap(variant, res, t):
     refs = dict(variant.references)
     if not refs:
         res.verdict = NOT_APPLICABLE

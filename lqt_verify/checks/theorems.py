@@ -12,7 +12,7 @@ from ..references import constant, ramp, step
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from ..simulation import LAWS, simulate
 from . import check
-from ._common import new_result, partial_design_or_error, tracker_or_na
+from ._common import tracker_or_na
 
 #: the numbers of Table I of the paper (two norms by the trapezoid rule): (preview, extrapolation)
 PAPER_TABLE_I = {
@@ -54,12 +54,9 @@ def _convergence_rate(err: np.ndarray, hi: float = 1e-2, lo: float = 1e-9) -> fl
 
 # ----------------------------------------------------------------------------- Theorem 1
 @check("thm1_stability", claim="Theorem 1: for a finite constant reference, laws (15) and (17) give a bounded "
-       "response that converges to x∞ = (I − φ)^-1 B M r∞, at the rate of ρ(φ).", equations="(18)–(21)")
-def thm1_stability(variant):
-    res = new_result("thm1_stability")
-    tr = tracker_or_na(variant, res)
-    if tr is None:
-        return res
+       "response that converges to x∞ = (I − φ)^-1 B M r∞, at the rate of ρ(φ).", equations="(18)–(21)",
+       needs="tracker")
+def thm1_stability(variant, res, tr):
     p = variant.problem
     K = variant.horizon
     r_inf = variant.r_const
@@ -104,18 +101,14 @@ def thm1_stability(variant):
 
 
 @check("phi_nilpotent", claim="Proof of Theorem 1: φ = A − B·Kx 'is a nilpotent matrix' (φ^k = 0 for some k).",
-       equations="(19)–(20)")
-def phi_nilpotent(variant):
+       equations="(19)–(20)", needs="partial")
+def phi_nilpotent(variant, res, d):
     """Nilpotent ⇔ every eigenvalue is 0. An eigenvalue λ with condition number κ (1/|yᴴx| for unit left/right
     eigenvectors) moves by at most ≈ κ·‖E‖ under the rounding perturbation E (‖E‖ ≲ n·eps·‖φ‖), so
     |λ| > κ·n·eps·‖φ‖ certifies a nonzero eigenvalue of φ itself. Conversely φ^n = 0 to round-off
     (relative to ‖φ‖^n, the error bound of the matrix power) is the evidence for nilpotency."""
     import scipy.linalg as sla
 
-    res = new_result("phi_nilpotent")
-    d = partial_design_or_error(variant.problem, res)
-    if d is None:
-        return res
     n = variant.problem.n
     phi = d.phi
     nphi = float(np.linalg.norm(phi, 2))
@@ -148,14 +141,11 @@ def phi_nilpotent(variant):
 
 # ----------------------------------------------------------------------------- Theorem 2
 @check("thm2_zero_error", claim="Theorem 2: for r ≤ m, laws (15) and (17) give zero steady-state error for a "
-       "constant reference; for r > m the error is e∞ = (F(FᵀF)^-1Fᵀ − I) r∞ of (23).", equations="(22), (23)")
-def thm2_zero_error(variant):
-    res = new_result("thm2_zero_error")
+       "constant reference; for r > m the error is e∞ = (F(FᵀF)^-1Fᵀ − I) r∞ of (23).", equations="(22), (23)",
+       needs="partial")
+def thm2_zero_error(variant, res, d):
     p = variant.problem
     r_inf = variant.r_const
-    d = partial_design_or_error(p, res)
-    if d is None:
-        return res
     if d.F is None:
         res.verdict = NOT_APPLICABLE
         res.reason = f"F of (14) cannot be formed: {d.error}"
@@ -226,8 +216,7 @@ def _batch_t(x: np.ndarray, mean0: np.ndarray) -> np.ndarray:
 @check("thm3_separation", claim="Theorem 3: with the estimator (24), eig(A_a) of (25) = eig(A − B·Kx) ∪ eig((I − L_o C)A); "
        "the estimation error depends on neither the reference nor the state; zero steady-state error remains; "
        "with noise the mean error behaves as without.", equations="(24), (25)")
-def thm3_separation(variant):
-    res = new_result("thm3_separation")
+def thm3_separation(variant, res):
     est = variant.estimator
     if est is None:
         res.verdict = NOT_APPLICABLE
@@ -326,12 +315,8 @@ def thm3_separation(variant):
 
 # ------------------------------------------------------------------ extrapolation and ramps
 @check("extrapolation_constant", claim="(15) and (17) coincide for constant references (and whenever "
-       "r_{k+2} = 2r_{k+1} − r_k, e.g. exact ramps).", equations="(15), (17)")
-def extrapolation_constant(variant):
-    res = new_result("extrapolation_constant")
-    tr = tracker_or_na(variant, res)
-    if tr is None:
-        return res
+       "r_{k+2} = 2r_{k+1} − r_k, e.g. exact ramps).", equations="(15), (17)", needs="tracker")
+def extrapolation_constant(variant, res, tr):
     p = variant.problem
     K = variant.horizon
     cases = {"constant": constant(K + 1, variant.r_const), "exact ramp": ramp(K + 1, variant.r_const / max(K, 1))}
@@ -365,12 +350,8 @@ def ramp_error_prediction(tracker, a, b) -> tuple[np.ndarray, np.ndarray]:
 
 
 @check("ramp_error", claim="Ramp references are 'well tracked' (Sections VI–VII), read as: zero asymptotic "
-       "tracking error for r_k = a + b·k under (15) and (17).", equations="(15), (16), (17)")
-def ramp_error(variant):
-    res = new_result("ramp_error")
-    tr = tracker_or_na(variant, res)
-    if tr is None:
-        return res
+       "tracking error for r_k = a + b·k under (15) and (17).", equations="(15), (16), (17)", needs="tracker")
+def ramp_error(variant, res, tr):
     p = variant.problem
     K = max(variant.horizon, 50)
     b = variant.r_const / max(K, 1)
@@ -418,8 +399,7 @@ def ramp_error(variant):
 @check("table1", claim="Table I / Section VI (quadrotor): the roll command and v error are at round-off level; "
        "extrapolation (17) uses at least as much input energy as preview (15); the tracking errors of the two "
        "laws agree.", equations="(15), (17), Table I")
-def table1(variant):
-    res = new_result("table1")
+def table1(variant, res):
     if "paper" not in variant.references:
         res.verdict = NOT_APPLICABLE
         res.reason = "Table I belongs to the paper's quadrotor example; this variant has no 'paper' reference"
@@ -480,17 +460,13 @@ _STEP_AT = 10
 
 @check("extrapolation_energy", claim="Section IV: for smooth references (17) tracks as well as (15) without "
        "significant increase in input energy; for step-like references the input energy increases significantly.",
-       equations="(17)")
-def extrapolation_energy(variant):
+       equations="(17)", needs="tracker")
+def extrapolation_energy(variant, res, tr):
     """Smooth/step is decided by the measured extrapolation error of the reference (``qp.extrapolation_error``,
     the criterion of ``preview_optimality_gap``), not by its name; "significant" is
     :data:`~lqt_verify.tolerances.SIGNIFICANT_INCREASE`."""
     from ..qp import extrapolation_error
 
-    res = new_result("extrapolation_energy")
-    tr = tracker_or_na(variant, res)
-    if tr is None:
-        return res
     p = variant.problem
     dt = p.dt or 1.0
     rows = []
