@@ -12,6 +12,7 @@ function                      object                                      equati
 :func:`steady_state_inverse`  :math:`M` (F⁻¹, (FᵀF)⁻¹Fᵀ or pinv F)         (14), (16)
 :func:`feedforward_gain`      :math:`K_S = K_Q - M`                        (14)
 :func:`steady_state`          :math:`x_\\infty, u_\\infty`                   (11), (21)
+:func:`regulator`             P, K_x, K_Q, φ, F (the stage before (14))     (9), (12)
 :func:`design`                all of the above, with certificates         (9)–(16)
 ============================  ==========================================  ========
 
@@ -51,6 +52,8 @@ __all__ = [
     "steady_state_inverse",
     "feedforward_gain",
     "steady_state",
+    "Regulator",
+    "regulator",
     "design",
 ]
 
@@ -334,7 +337,75 @@ def steady_state(tracker: Tracker, r_inf) -> tuple[np.ndarray, np.ndarray]:
     return x_inf, u_inf
 
 
-def design(problem: TrackingProblem) -> Tracker:
+@dataclass(frozen=True, eq=False)
+class Regulator:
+    """The LQ regulator stage of Section IV: P, K_x, K_Q of (9), φ = A − B K_x, and F of (14) when (12) allows.
+
+    This is everything :func:`design` needs before (14) is solved, and it exists even where (14) has no
+    solution (rank-deficient F) or where (12) is numerically violated (then ``F`` is None and
+    ``steady_state_error`` holds the :class:`~lqt_verify.errors.SingularSteadyStateError`).
+    """
+
+    problem: TrackingProblem
+    P: np.ndarray
+    Kx: np.ndarray
+    KQ: np.ndarray
+    phi: np.ndarray
+    spectral_radius: float
+    """ρ(φ)"""
+    I_minus_phi: np.ndarray | None
+    """I − A + B K_x of (11)/(12); None when numerically singular"""
+    F: np.ndarray | None
+    """F = C_r (I − φ)^-1 B of (14); None when I − φ is numerically singular"""
+    F_scale: float
+    """‖C_r‖₂·‖(I − φ)^-1 B‖₂: the size F would have without cancellation (reference of the rank test)"""
+    steady_state_error: Exception | None = None
+
+    def rank_F(self) -> tuple[int, np.ndarray, float]:
+        """(rank, singular values, threshold) of F, with the test :func:`design` uses."""
+        if self.F is None:
+            raise SingularSteadyStateError(f"F of (14) does not exist: {self.steady_state_error}")
+        return _rank_F(self.F, self.F_scale)
+
+
+def regulator(problem: TrackingProblem) -> Regulator:
+    """The regulator stage of (9) and the DC gain F of (14): what :func:`design` builds on.
+
+    .. math::
+
+        K_x = (R + B^T P B)^{-1} B^T P A, \\quad \\varphi = A - B K_x, \\quad
+        F = C_r (I - \\varphi)^{-1} B
+
+    Raises
+    ------
+    DAREError, NotStabilizingError
+        See :func:`solve_dare`. A numerically singular I − φ (12) is not raised but recorded in
+        ``Regulator.steady_state_error`` (``F`` is then None).
+    """
+    A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
+    P = solve_dare(A, B, Q, R)
+    Kx = state_feedback_gain(A, B, R, P)
+    KQ = reference_gain(problem, P)
+    phi = A - B @ Kx
+    rho = float(np.max(np.abs(np.linalg.eigvals(phi))))
+    for arr in (P, Kx, KQ, phi):
+        arr.setflags(write=False)
+    try:
+        I_minus_phi = _closed_loop_at_one(problem, Kx)
+    except SingularSteadyStateError as exc:
+        return Regulator(problem=problem, P=P, Kx=Kx, KQ=KQ, phi=phi, spectral_radius=rho, I_minus_phi=None,
+                         F=None, F_scale=float("nan"), steady_state_error=exc)
+    X = np.linalg.solve(I_minus_phi, B)
+    F = problem.Cr @ X
+    # the norm F would have without cancellation: an invariant zero at z = 1 makes F ≈ 0 relative to it
+    F_scale = float(np.linalg.norm(problem.Cr, 2) * np.linalg.norm(X, 2))
+    for arr in (I_minus_phi, F):
+        arr.setflags(write=False)
+    return Regulator(problem=problem, P=P, Kx=Kx, KQ=KQ, phi=phi, spectral_radius=rho, I_minus_phi=I_minus_phi,
+                     F=F, F_scale=F_scale)
+
+
+def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None) -> Tracker:
     """Infinite-horizon LQ output tracker of Section IV, eqs. (9) and (14).
 
     Computes the stabilizing DARE solution P, :math:`K_x` and :math:`K_Q` of (9), the DC gain F and
@@ -371,22 +442,22 @@ def design(problem: TrackingProblem) -> Tracker:
     >>> t.case, bool(t.certificates.spectral_radius < 1), bool(np.allclose(t.F @ t.M, np.eye(1)))
     ('square', True, True)
     """
+    reg = regulator(problem) if regulator_stage is None else regulator_stage
+    if reg.problem is not problem:
+        from .errors import InputError
+
+        raise InputError("regulator_stage: expected the regulator of this problem, found one of another problem")
+    if reg.steady_state_error is not None:
+        raise reg.steady_state_error
     A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
-    P = solve_dare(A, B, Q, R)
-    Kx = state_feedback_gain(A, B, R, P)
-    KQ = reference_gain(problem, P)
-    I_minus_phi = _closed_loop_at_one(problem, Kx)
-    X = np.linalg.solve(I_minus_phi, B)
-    F = problem.Cr @ X
-    # the norm F would have without cancellation: an invariant zero at z = 1 makes F ≈ 0 relative to it
-    F_scale = float(np.linalg.norm(problem.Cr, 2) * np.linalg.norm(X, 2))
+    P, Kx, KQ, I_minus_phi, F, F_scale = reg.P, reg.Kx, reg.KQ, reg.I_minus_phi, reg.F, reg.F_scale
     M = steady_state_inverse(F, case=problem.case, scale=F_scale)
     KS = feedforward_gain(KQ, M)
     rank, s, _ = _rank_F(F, F_scale)
     FM = F @ M
     certs = Certificates(
         dare_residual=dare_residual(A, B, Q, R, P),
-        spectral_radius=float(np.max(np.abs(np.linalg.eigvals(A - B @ Kx)))),
+        spectral_radius=reg.spectral_radius,
         min_eig_P=float(np.linalg.eigvalsh(P)[0]),
         rank_F=rank,
         expected_rank_F=min(problem.r, problem.m),
@@ -397,6 +468,6 @@ def design(problem: TrackingProblem) -> Tracker:
         det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
         FM_minus_I=float(np.linalg.norm(FM - np.eye(problem.r), 2)),
     )
-    for arr in (P, Kx, KQ, KS, F, M):
+    for arr in (KS, M):
         arr.setflags(write=False)
     return Tracker(problem=problem, P=P, Kx=Kx, KQ=KQ, KS=KS, F=F, M=M, case=problem.case, certificates=certs)
