@@ -10,6 +10,7 @@ from . import tolerances as tol
 from .errors import (
     NotDefiniteError,
     NotFiniteError,
+    NotRealError,
     NotSymmetricError,
     RankError,
     ShapeError,
@@ -22,15 +23,44 @@ def _describe(value) -> str:
     return f"{type(value).__name__}"
 
 
+def _reject_complex(name: str, value) -> None:
+    """Raise :class:`NotRealError` if ``value`` is (or holds) complex numbers."""
+    if isinstance(value, numbers.Complex) and not isinstance(value, numbers.Real):
+        raise NotRealError(f"{name}: expected a real number, found complex {value!r}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        return  # not an array at all: the float conversion reports it
+    if raw.dtype.kind == "c":
+        imag = np.abs(raw.imag)
+        big = float(np.max(imag)) if imag.size else 0.0
+        raise NotRealError(f"{name}: expected a real numeric array, found complex dtype {raw.dtype} "
+                           f"(largest |imaginary part| {big:.3g}); pass .real explicitly if that is meant")
+    if raw.dtype.kind == "O" and any(isinstance(x, numbers.Complex) and not isinstance(x, numbers.Real)
+                                     for x in raw.reshape(-1)):
+        raise NotRealError(f"{name}: expected a real numeric array, found complex entries")
+
+
 def as_array(name: str, value, *, ndim: int | tuple[int, ...]) -> np.ndarray:
     """Convert ``value`` to a finite float array with ``ndim`` dimensions (or raise).
 
     Scalars are accepted where ``ndim`` allows 0, 1 or 2 (they become 1-element arrays).
+
+    Raises
+    ------
+    ShapeError
+        None, a string, a non-numeric or ragged value, the wrong number of dimensions, or no entries.
+    NotRealError
+        A complex value (complex dtype, even with a zero imaginary part): numpy would silently drop the
+        imaginary part, so it is rejected and the caller takes ``.real`` deliberately.
+    NotFiniteError
+        NaN or infinite entries.
     """
     if value is None:
         raise ShapeError(f"{name}: expected a numeric array, found None")
     if isinstance(value, (str, bytes)):
         raise ShapeError(f"{name}: expected a numeric array, found {type(value).__name__} {value!r}")
+    _reject_complex(name, value)
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -119,9 +149,29 @@ def positive_scalar(name: str, value) -> float:
 
 
 def labels(name: str, value, size: int, default_prefix: str) -> tuple[str, ...]:
+    """``size`` labels from a sequence of strings (``None``: ``default_prefix`` + 1 … size).
+
+    Raises
+    ------
+    ShapeError
+        ``value`` is a single string (``"ab"`` is not the two labels ``a``, ``b``), not a sequence, holds
+        something other than strings, or has the wrong length.
+    """
     if value is None:
         return tuple(f"{default_prefix}{i + 1}" for i in range(size))
-    labs = tuple(str(v) for v in value)
+    if isinstance(value, (str, bytes)):
+        raise ShapeError(f"{name}: expected a sequence of {size} label strings, found the single string {value!r} "
+                         f"(write [{value!r}] for one label)")
+    if isinstance(value, np.ndarray) and value.ndim != 1:
+        raise ShapeError(f"{name}: expected a sequence of {size} label strings, found an array of shape {value.shape}")
+    try:
+        items = list(value)
+    except TypeError:
+        raise ShapeError(f"{name}: expected a sequence of {size} label strings, found {_describe(value)}") from None
+    bad = [x for x in items if not isinstance(x, str)]
+    if bad:
+        raise ShapeError(f"{name}: expected label strings, found {_describe(bad[0])} {bad[0]!r}")
+    labs = tuple(str(x) for x in items)
     if len(labs) != size:
         raise ShapeError(f"{name}: expected {size} labels, found {len(labs)}")
     return labs

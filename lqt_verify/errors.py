@@ -12,6 +12,7 @@ __all__ = [
     "LQTError",
     "InputError",
     "ShapeError",
+    "NotRealError",
     "NotFiniteError",
     "NotSymmetricError",
     "NotDefiniteError",
@@ -19,12 +20,15 @@ __all__ = [
     "NotStabilizableError",
     "NotDetectableError",
     "UnitCircleUnobservableError",
+    "ProblemMismatchError",
+    "UnstableEstimatorError",
     "NumericalError",
     "DAREError",
     "NotStabilizingError",
     "SingularSteadyStateError",
     "RankDeficientFError",
     "SolverError",
+    "SimulationDivergedError",
     "ModelFileError",
 ]
 
@@ -40,6 +44,10 @@ class InputError(LQTError, ValueError):
 
 class ShapeError(InputError):
     """A matrix or signal has the wrong shape, is empty, or is not numeric."""
+
+
+class NotRealError(ShapeError):
+    """A matrix or signal has a complex dtype where real numbers are expected (never silently truncated)."""
 
 
 class NotFiniteError(InputError):
@@ -68,6 +76,22 @@ class NotDetectableError(InputError):
 
 class UnitCircleUnobservableError(InputError):
     """(Q^½, A) has an unobservable mode on the unit circle: the DARE has no stabilizing solution."""
+
+
+class ProblemMismatchError(InputError):
+    """A tracker, estimator or plant does not belong to the problem it is used with.
+
+    ``simulate(problem, tracker, ...)`` requires ``problem`` to be ``tracker.problem`` (or equal to it);
+    a deliberate model-mismatch study passes the true plant as ``plant=``.
+    """
+
+
+class UnstableEstimatorError(InputError):
+    """A user-given estimator gain L_o leaves (I − L_o C)A with spectral radius >= 1 (or poles outside |z| < 1).
+
+    A gain computed by lqt_verify (Kalman, pole placement) that fails the same test raises
+    :class:`NotStabilizingError` instead: the input was valid but the computation failed.
+    """
 
 
 class ModelFileError(InputError):
@@ -103,6 +127,10 @@ class RankDeficientFError(NumericalError):
         self.rank = rank
         self.expected_rank = expected_rank
         self.singular_values = singular_values
+
+
+class SimulationDivergedError(NumericalError):
+    """A simulation produced NaN/inf (overflow of a diverging loop); the message names the signal and the step."""
 
 
 class SolverError(NumericalError):
