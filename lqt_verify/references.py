@@ -7,6 +7,11 @@ is the reference of tracked output ``i``. ``K + 1`` samples drive a simulation o
 Each generator takes the number of samples ``n_samples = K + 1`` and per-output parameters
 (a scalar applies to every output, a sequence gives one value per output). Time is measured in
 samples unless ``dt`` is given, in which case ``start``/``hold``/``period`` are in seconds.
+
+Every parameter must be real and finite: a NaN, infinite or complex ``value``, ``slope``, ``start``,
+``hold``, ``amplitude``, ``period``, … raises :class:`~lqt_verify.errors.NotFiniteError` /
+:class:`~lqt_verify.errors.NotRealError` (both :class:`~lqt_verify.errors.InputError`) naming the
+parameter, instead of returning an all-NaN reference (or, for ``start = NaN``, a silent zero).
 """
 
 from __future__ import annotations
@@ -22,8 +27,25 @@ __all__ = ["step", "ramp", "ramp_then_hold", "sinusoid", "constant", "as_referen
            "REFERENCE_KINDS"]
 
 
+def _param(name, value) -> np.ndarray:
+    """A reference parameter as a finite real 1-D array (a scalar becomes one element).
+
+    Raises ShapeError (not numeric, more than one dimension), NotRealError (complex) or NotFiniteError
+    (NaN/inf: a NaN ``start`` would otherwise silently give the initial value forever), naming ``name``.
+    """
+    return v.as_array(name, value, ndim=1)
+
+
+def _rows(r) -> int | None:
+    if r is None:
+        return None
+    if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 1:
+        raise ShapeError(f"r: expected a positive integer number of tracked outputs, found {r!r}")
+    return int(r)
+
+
 def _per_output(name, value, r):
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    arr = _param(name, value)
     if arr.size == 1:
         return np.full(r, float(arr[0]))
     if arr.shape != (r,):
@@ -40,15 +62,16 @@ def _time(n_samples: int, dt: float | None) -> np.ndarray:
 
 def constant(n_samples: int, value, *, r: int | None = None) -> np.ndarray:
     """:math:`r_k = r_\\infty` for every k (the constant reference of Theorems 1–3)."""
-    val = np.atleast_1d(np.asarray(value, dtype=float))
-    r = val.size if r is None else r
+    val = _param("value", value)
+    r = val.size if r is None else _rows(r)
+    _time(n_samples, None)
     return np.tile(_per_output("value", val, r), (int(n_samples), 1))
 
 
 def step(n_samples: int, value, *, r: int | None = None, start=0.0, initial=0.0, dt: float | None = None) -> np.ndarray:
     """:math:`r_k = \\text{initial}` for :math:`t_k < \\text{start}`, ``value`` afterwards."""
-    val = np.atleast_1d(np.asarray(value, dtype=float))
-    r = val.size if r is None else r
+    val = _param("value", value)
+    r = val.size if r is None else _rows(r)
     t = _time(n_samples, dt)
     val, start, initial = (_per_output(nm, x, r) for nm, x in (("value", val), ("start", start), ("initial", initial)))
     return np.where(t[:, None] >= start[None, :], val[None, :], initial[None, :])
@@ -60,8 +83,8 @@ def ramp(n_samples: int, slope, *, r: int | None = None, offset=0.0, start=0.0, 
     With ``start = 0`` this is an exact ramp: :math:`r_{k+2} = 2 r_{k+1} - r_k` for every k, so the
     extrapolation (17) is exact.
     """
-    sl = np.atleast_1d(np.asarray(slope, dtype=float))
-    r = sl.size if r is None else r
+    sl = _param("slope", slope)
+    r = sl.size if r is None else _rows(r)
     t = _time(n_samples, dt)
     sl, off, st = (_per_output(nm, x, r) for nm, x in (("slope", sl), ("offset", offset), ("start", start)))
     return off[None, :] + sl[None, :] * np.maximum(t[:, None] - st[None, :], 0.0)
@@ -70,8 +93,8 @@ def ramp(n_samples: int, slope, *, r: int | None = None, offset=0.0, start=0.0, 
 def ramp_then_hold(n_samples: int, slope, *, hold, r: int | None = None, offset=0.0, start=0.0,
                    dt: float | None = None) -> np.ndarray:
     """A ramp from ``start`` that becomes constant at time ``hold`` (the paper's velocity references)."""
-    sl = np.atleast_1d(np.asarray(slope, dtype=float))
-    r = sl.size if r is None else r
+    sl = _param("slope", slope)
+    r = sl.size if r is None else _rows(r)
     t = _time(n_samples, dt)
     sl, off, st, ho = (_per_output(nm, x, r) for nm, x in
                        (("slope", sl), ("offset", offset), ("start", start), ("hold", hold)))
@@ -84,8 +107,8 @@ def ramp_then_hold(n_samples: int, slope, *, hold, r: int | None = None, offset=
 def sinusoid(n_samples: int, amplitude, *, period, r: int | None = None, phase=0.0, offset=0.0,
              dt: float | None = None) -> np.ndarray:
     """:math:`r_k = \\text{offset} + \\text{amplitude}\\cdot\\sin(2\\pi t_k/\\text{period} + \\text{phase})`."""
-    am = np.atleast_1d(np.asarray(amplitude, dtype=float))
-    r = am.size if r is None else r
+    am = _param("amplitude", amplitude)
+    r = am.size if r is None else _rows(r)
     t = _time(n_samples, dt)
     am, pe, ph, off = (_per_output(nm, x, r) for nm, x in
                        (("amplitude", am), ("period", period), ("phase", phase), ("offset", offset)))
