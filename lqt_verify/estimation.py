@@ -21,15 +21,47 @@ import scipy.linalg as sla
 
 from . import _validate as v
 from . import tolerances as tol
-from .errors import DAREError, NotStabilizingError, ShapeError
+from .errors import (
+    DAREError,
+    InputError,
+    NotFiniteError,
+    NotStabilizingError,
+    NumericalError,
+    ShapeError,
+    UnstableEstimatorError,
+)
 from .problem import TrackingProblem
 
-__all__ = ["Estimator", "estimator_from_gain", "estimator_from_poles", "kalman_estimator"]
+__all__ = ["Estimator", "estimator_from_gain", "estimator_from_poles", "kalman_estimator", "check_stable",
+           "ESTIMATOR_KINDS"]
+
+#: ``Estimator.kind``: a user-given gain, or one computed here by pole placement or as the Kalman gain
+ESTIMATOR_KINDS = ("given", "poles", "kalman")
+
+
+def _readonly(a):
+    a = np.array(a, dtype=float, copy=True)
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True, eq=False)
 class Estimator:
-    """A current-form state estimator (24) for a problem with measured outputs ``C``."""
+    """A current-form state estimator (24) for a problem with measured outputs ``C``.
+
+    Built directly, it is validated like every input: ``C`` is a finite real (p, n) matrix, ``L`` a finite
+    real (n, p) matrix, ``W`` (n, n) and ``V`` (p, p) symmetric positive semidefinite (a vector means a
+    diagonal), ``kind`` one of :data:`ESTIMATOR_KINDS`. Whether ``L`` stabilizes the error dynamics
+    :math:`(I - L_o C) A` depends on A, which the estimator does not carry: :func:`check_stable` tests it,
+    and :func:`~lqt_verify.simulation.simulate` calls it before simulating.
+
+    Raises
+    ------
+    ShapeError, NotRealError, NotFiniteError
+        Wrong shape, complex or NaN/inf entries in C, L, W, V; an unknown ``kind``.
+    NotSymmetricError, NotDefiniteError
+        W or V not symmetric positive semidefinite.
+    """
 
     C: np.ndarray
     L: np.ndarray
@@ -40,13 +72,61 @@ class Estimator:
     """measurement-noise covariance (p, p) used in simulation (None = no measurement noise)"""
     kind: str = "given"
 
+    def __post_init__(self):
+        C = v.as_matrix("C", self.C)
+        p, n = C.shape
+        L = v.as_matrix("L", self.L, rows=n, cols=p)
+        W = None if self.W is None else v.as_weight("W", self.W, n, definite=False)
+        V = None if self.V is None else v.as_weight("V", self.V, p, definite=False)
+        if self.kind not in ESTIMATOR_KINDS:
+            raise InputError(f"kind: expected one of {ESTIMATOR_KINDS}, found {self.kind!r}")
+        put = object.__setattr__
+        put(self, "C", _readonly(C))
+        put(self, "L", _readonly(L))
+        put(self, "W", None if W is None else _readonly(W))
+        put(self, "V", None if V is None else _readonly(V))
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.C.shape[1]
+
+    @property
+    def p(self) -> int:
+        """Number of measured outputs."""
+        return self.C.shape[0]
+
     def error_matrix(self, A) -> np.ndarray:
         """:math:`(I - L_o C) A`, the estimation-error dynamics of (24)."""
-        n = A.shape[0]
-        return (np.eye(n) - self.L @ self.C) @ A
+        A = v.as_matrix("A", A, rows=self.n, cols=self.n)
+        return (np.eye(self.n) - self.L @ self.C) @ A
 
     def spectral_radius(self, A) -> float:
+        """:math:`\\rho((I - L_o C) A)`."""
         return float(np.max(np.abs(np.linalg.eigvals(self.error_matrix(A)))))
+
+
+def check_stable(estimator: Estimator, A) -> float:
+    """Return :math:`\\rho((I - L_o C) A)` of (24), or raise if the estimation error does not decay.
+
+    Stable means :math:`\\rho \\le 1 -` :data:`~lqt_verify.tolerances.STABILITY_MARGIN`.
+
+    Raises
+    ------
+    UnstableEstimatorError
+        (an :class:`~lqt_verify.errors.InputError`) for a user-given gain (``kind="given"``): the caller
+        handed in an estimator that diverges on this A.
+    NotStabilizingError
+        (a :class:`~lqt_verify.errors.NumericalError`) for a gain computed here (pole placement, Kalman):
+        the input was valid but the computation did not deliver a stable error matrix.
+    """
+    rho = estimator.spectral_radius(A)
+    if rho >= 1 - tol.STABILITY_MARGIN:
+        cls = UnstableEstimatorError if estimator.kind == "given" else NotStabilizingError
+        raise cls(f"L: expected the estimation-error matrix (I − L_o C)A of (24) to be stable, found spectral "
+                  f"radius ρ = {rho:.6g} >= 1 − {tol.STABILITY_MARGIN:g} ({estimator.kind} gain): the estimate "
+                  "diverges")
+    return rho
 
 
 def _measured(problem: TrackingProblem) -> np.ndarray:
@@ -56,9 +136,7 @@ def _measured(problem: TrackingProblem) -> np.ndarray:
 
 
 def _check_stable(problem, est) -> Estimator:
-    rho = est.spectral_radius(problem.A)
-    if rho >= 1 - tol.STABILITY_MARGIN:
-        raise NotStabilizingError(f"estimator: (I − L_o C)A has spectral radius {rho:.6g} >= 1")
+    check_stable(est, problem.A)
     return est
 
 
@@ -69,7 +147,15 @@ def _cov(name, value, size):
 
 
 def estimator_from_gain(problem: TrackingProblem, L, *, W=None, V=None) -> Estimator:
-    """Estimator (24) with a user-given gain :math:`L_o` (n × p); it must make (I − L_o C)A stable."""
+    """Estimator (24) with a user-given gain :math:`L_o` (n × p); it must make (I − L_o C)A stable.
+
+    Raises
+    ------
+    ShapeError, NotRealError, NotFiniteError
+        L is not a finite real (n, p) matrix; W, V malformed.
+    UnstableEstimatorError
+        :math:`\\rho((I - L_o C) A) \\ge 1` (the message gives ρ).
+    """
     C = _measured(problem)
     L = v.as_matrix("L", L, rows=problem.n, cols=C.shape[0])
     return _check_stable(problem, Estimator(C=C, L=L, W=_cov("W", W, problem.n), V=_cov("V", V, C.shape[0]),
@@ -81,19 +167,46 @@ def estimator_from_poles(problem: TrackingProblem, poles, *, W=None, V=None) -> 
 
     Since :math:`(I - L_o C) A = A - L_o (C A)`, this is pole placement for the pair
     :math:`(A^T, (CA)^T)` by :func:`scipy.signal.place_poles`.
+
+    Raises
+    ------
+    ShapeError
+        Not n poles, not numeric, or poles that place_poles cannot place (e.g. a complex pole without
+        its conjugate, a multiplicity above rank C).
+    NotFiniteError
+        NaN/inf poles.
+    UnstableEstimatorError
+        A pole with :math:`|p| \\ge 1` (the estimate would not converge).
+    NotStabilizingError
+        The placed gain does not give :math:`\\rho((I - L_o C) A) < 1` (inaccurate placement).
     """
     from scipy.signal import place_poles
 
     C = _measured(problem)
     A = problem.A
-    poles = np.asarray(poles, dtype=complex)
+    try:
+        poles = np.asarray(poles, dtype=complex)
+    except (TypeError, ValueError):
+        raise ShapeError(f"poles: expected {problem.n} numbers, found {type(poles).__name__} {poles!r}") from None
     if poles.shape != (problem.n,):
         raise ShapeError(f"poles: expected {problem.n} estimator poles, found shape {poles.shape}")
+    if not np.all(np.isfinite(poles)):
+        raise NotFiniteError(f"poles: expected finite estimator poles, found {poles}")
+    if np.any(np.abs(poles) >= 1 - tol.STABILITY_MARGIN):
+        big = poles[np.argmax(np.abs(poles))]
+        raise UnstableEstimatorError(f"poles: expected estimator poles inside the unit circle, found {big:.6g} "
+                                     f"(|p| = {abs(big):.6g})")
     try:
         res = place_poles(A.T, (C @ A).T, poles)
     except ValueError as exc:
         raise ShapeError(f"poles: cannot place {poles} for (A, C A): {exc}") from None
+    except np.linalg.LinAlgError as exc:
+        raise NumericalError(f"poles: place_poles failed on (Aᵀ, (C A)ᵀ) (condition of C A "
+                             f"{np.linalg.cond(C @ A):.3g}): {exc}") from None
     L = res.gain_matrix.T
+    if not np.all(np.isfinite(L)):
+        raise NumericalError(f"L: pole placement returned non-finite entries (condition of C A "
+                             f"{np.linalg.cond(C @ A):.3g})")
     return _check_stable(problem, Estimator(C=C, L=L, W=_cov("W", W, problem.n), V=_cov("V", V, C.shape[0]),
                                             kind="poles"))
 
@@ -110,14 +223,35 @@ def kalman_estimator(problem: TrackingProblem, W, V) -> Estimator:
     NotDefiniteError
         W not PSD or V not positive definite.
     DAREError
-        The filter DARE could not be solved.
+        The filter DARE could not be solved or certified.
+    NotStabilizingError
+        Its solution does not make :math:`(I - L_o C) A` stable.
+    NumericalError
+        The innovation covariance :math:`C \\Sigma C^T + V` is singular to working precision (condition
+        above :data:`~lqt_verify.tolerances.MAX_CONDITION`).
     """
+    from .design import solve_dare
+
     C = _measured(problem)
     W = v.as_weight("W", W, problem.n, definite=False)
     V = v.as_weight("V", V, C.shape[0], definite=True)
+    # the filter DARE is the dual of (9): A → Aᵀ, B → Cᵀ, Q → W, R → V; solve_dare certifies residual and ρ
     try:
-        S = sla.solve_discrete_are(problem.A.T, C.T, W, V)
+        S = solve_dare(problem.A.T, C.T, W, V)
+    except NotStabilizingError as exc:
+        raise NotStabilizingError(f"Kalman filter DARE (the dual of (9) with Aᵀ, Cᵀ, W, V): {exc}") from None
+    except NumericalError as exc:
+        raise DAREError(f"Kalman filter DARE (the dual of (9) with Aᵀ, Cᵀ, W, V): {exc}") from None
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DAREError(f"Kalman filter DARE failed: {exc}") from None
-    L = np.linalg.solve(C @ S @ C.T + V, C @ S).T
+        raise DAREError(f"Kalman filter DARE (the dual of (9) with Aᵀ, Cᵀ, W, V) failed: {exc}") from None
+    G = C @ S @ C.T + V
+    cond = float(np.linalg.cond(G))
+    if not np.isfinite(cond) or cond > tol.MAX_CONDITION:
+        raise NumericalError(f"C Σ Cᵀ + V: expected a well-conditioned innovation covariance, found condition "
+                             f"number {cond:.3g} > {tol.MAX_CONDITION:.0e}")
+    try:
+        L = sla.solve(G, C @ S, assume_a="pos").T
+    except np.linalg.LinAlgError as exc:
+        raise NumericalError(f"C Σ Cᵀ + V: not positive definite to working precision (condition {cond:.3g}): "
+                             f"{exc}") from None
     return _check_stable(problem, Estimator(C=C, L=L, W=W, V=V, kind="kalman"))

@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose
 
 from lqt_verify import design, estimator_from_gain, estimator_from_poles, kalman_estimator, simulate
 from lqt_verify import tolerances as tol
-from lqt_verify.errors import InputError, ShapeError
+from lqt_verify.errors import InputError, ShapeError, UnstableEstimatorError
 from lqt_verify.references import constant, ramp
 
 from strategies import separated_poles, tracking_problems
@@ -205,7 +205,7 @@ def test_noisy_simulation_is_seeded_and_gain_validation():
     assert np.array_equal(a.x, b.x) and not np.array_equal(a.x, c.x)
     with pytest.raises(ShapeError, match=r"L: expected shape \(2, 1\)"):
         estimator_from_gain(p, np.zeros((2, 2)))
-    with pytest.raises(RuntimeError, match="spectral radius"):
+    with pytest.raises(UnstableEstimatorError, match=r"\(I − L_o C\)A .* spectral radius ρ = 1 "):
         estimator_from_gain(p, np.zeros((2, 1)))  # L = 0 leaves the double integrator's modes at 1
     with pytest.raises(ShapeError, match=r"xhat0: expected shape \(2,\)"):
         simulate(p, t, ref, np.zeros(2), estimator=est, xhat0=np.zeros(3))
