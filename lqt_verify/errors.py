@@ -29,6 +29,8 @@ __all__ = [
     "RankDeficientFError",
     "SolverError",
     "SimulationDivergedError",
+    "IllConditionedError",
+    "RecursionDivergedError",
     "ModelFileError",
 ]
 
@@ -131,6 +133,32 @@ class RankDeficientFError(NumericalError):
 
 class SimulationDivergedError(NumericalError):
     """A simulation produced NaN/inf (overflow of a diverging loop); the message names the signal and the step."""
+
+
+class IllConditionedError(NumericalError):
+    """A matrix that must be inverted is singular or near-singular to working precision.
+
+    ``matrix`` names it (e.g. ``"G_k = R + BᵀP_{k+1}B"``), ``condition`` is its 2-norm condition number
+    (inf when it is numerically singular or indefinite) and ``index`` the time step, if any.
+    """
+
+    def __init__(self, message: str, *, matrix: str, condition: float, index: int | None = None):
+        super().__init__(message)
+        self.matrix = matrix
+        self.condition = condition
+        self.index = index
+
+
+class RecursionDivergedError(NumericalError):
+    """A backward recursion (the Riccati/adjoint recursion (7)) produced NaN/inf (overflow).
+
+    ``matrix`` names the quantity that became non-finite and ``index`` the step k.
+    """
+
+    def __init__(self, message: str, *, matrix: str, index: int):
+        super().__init__(message)
+        self.matrix = matrix
+        self.index = index
 
 
 class SolverError(NumericalError):
