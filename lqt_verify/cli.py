@@ -145,9 +145,9 @@ def _cmd_check(args, out) -> int:
     variant = _load(args)
     results = run_checks(variant, only=only)
     if args.json:
-        from .report import _variant_meta
+        from .report import variant_meta
 
-        payload = {"variant": _variant_meta(variant), "results": [r.as_dict() for r in results]}
+        payload = {"variant": variant_meta(variant), "results": [r.as_dict() for r in results]}
         print(json.dumps(to_jsonable(payload), indent=1, default=str), file=out)
     else:
         print(f"{variant.name}: {variant.description}", file=out)
@@ -201,7 +201,7 @@ def _count(verdicts):
 
 
 def _cmd_report(args, out, argv) -> int:
-    from .report import ModelSpec, generate_reports
+    from .runner import ModelSpec, generate_reports
     from .variants import get_variant, variant_names
 
     only = _validate_only(args.only)
@@ -211,7 +211,8 @@ def _cmd_report(args, out, argv) -> int:
         from .modelfile import load_model
 
         # fail fast (exit 2) on a broken file, before starting workers
-        specs = [ModelSpec("model", os.path.abspath(p), name=load_model(p).name) for p in args.model]
+        loaded = [(p, load_model(p)) for p in args.model]  # each file read once
+        specs = [ModelSpec("model", os.path.abspath(p), name=v.name, variant=v) for p, v in loaded]
     elif args.variant:
         known = variant_names()
         for name in args.variant:

@@ -23,20 +23,16 @@ import re
 import shlex
 import sys
 import tempfile
-import time
-import traceback
-import warnings as _warnings
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
 from .results import ERROR, VERDICTS, CheckResult, to_jsonable
 
-__all__ = ["ReportSummary", "ModelSpec", "atomic_write_text", "safe_stem", "provenance", "render_report",
-           "write_report", "render_index", "write_index", "build_one", "generate_reports", "SIM_SEED"]
+__all__ = ["ReportSummary", "atomic_write_text", "safe_stem", "provenance", "variant_meta", "render_report",
+           "write_report", "render_error_page", "render_index", "write_index", "preload", "SIM_SEED"]
 
 #: seed of :func:`~lqt_verify.simulation.simulate` for the report's tracking plots (estimator noise)
 SIM_SEED = 0
@@ -167,13 +163,17 @@ def provenance(*, command: str | None = None) -> dict:
     }
 
 
-def _variant_meta(variant) -> dict:
+def variant_meta(variant) -> dict:
+    """The model's description, dimensions, horizon and references, as stored in the JSON next to its report."""
     p = variant.problem
     return {"name": variant.name, "description": variant.description, "source": variant.source,
             "notes": variant.notes, "tags": list(variant.tags), "n": p.n, "m": p.m, "r": p.r, "p": p.p,
             "case": p.case, "dt": p.dt, "horizon": variant.horizon, "x0": to_jsonable(variant.x0),
             "r_const": to_jsonable(variant.r_const), "references": list(variant.references),
             "estimator": None if variant.estimator is None else variant.estimator.kind}
+
+
+_variant_meta = variant_meta  # the name used before it became public
 
 
 def _plot_or_error(fn, *args, **kwargs) -> dict:
@@ -193,34 +193,30 @@ _CASE_TEXT = {"square": "r = m: F is square and invertible, K_S = K_Q − F⁻¹
               "under": "r < m: fewer tracked outputs than inputs, K_S = K_Q − pinv(F) (case 3)"}
 
 
-def _design_section(variant) -> dict:
+def _design_section(ev) -> dict:
+    """Gains and certificates of the evaluation's tracker (or its regulator stage and the error)."""
     from . import tolerances as tol
-    from .design import design
+    from .design import dare_residual
 
-    p = variant.problem
-    try:
-        tracker = design(p)
-    except Exception as exc:  # noqa: BLE001 - shown in the report
-        out = {"tracker": None, "error": f"{type(exc).__name__}: {exc}", "gains": [], "certificates": [],
+    p = ev.problem
+    err = ev.tracker_error
+    if err is not None:
+        out = {"tracker": None, "error": f"{type(err).__name__}: {err}", "gains": [], "certificates": [],
                "phi": None}
         # the regulator part (9) may still exist (e.g. F rank deficient): show it and its closed loop
-        try:
-            from .design import dare_residual, solve_dare, state_feedback_gain
-
-            P = solve_dare(p.A, p.B, p.Q, p.R)
-            Kx = state_feedback_gain(p.A, p.B, p.R, P)
-            out["phi"] = p.A - p.B @ Kx
-            res = dare_residual(p.A, p.B, p.Q, p.R, P)
-            rho = float(np.max(np.abs(np.linalg.eigvals(out["phi"]))))
+        if ev.regulator_error is None:
+            reg = ev.regulator
+            out["phi"] = reg.phi
+            res = dare_residual(p.A, p.B, p.Q, p.R, reg.P)
+            rho = reg.spectral_radius
             out["certificates"] = [
                 {"name": "relative DARE residual (9)", "value": res, "relation": "≤",
                  "tolerance": tol.DARE_RESIDUAL_RTOL, "passed": res <= tol.DARE_RESIDUAL_RTOL},
                 {"name": "spectral radius ρ(A − B Kx)", "value": rho, "relation": "<",
                  "tolerance": 1 - tol.STABILITY_MARGIN, "passed": rho < 1 - tol.STABILITY_MARGIN}]
-            out["gains"] = [("Kx (9)", _matrix_text(Kx), Kx.shape), ("P (9)", _matrix_text(P), P.shape)]
-        except Exception:  # noqa: BLE001 - nothing more to show
-            pass
+            out["gains"] = [("Kx (9)", _matrix_text(reg.Kx), reg.Kx.shape), ("P (9)", _matrix_text(reg.P), reg.P.shape)]
         return out
+    tracker = ev.tracker
     c = tracker.certificates
     certs = [
         ("relative DARE residual (9)", c.dare_residual, "≤", tol.DARE_RESIDUAL_RTOL,
@@ -267,14 +263,16 @@ def _eigen_section(variant, phi) -> dict:
             "rows": rows}
 
 
-def _tracking_section(variant, tracker) -> list[dict]:
+def _tracking_section(ev) -> list[dict]:
+    """Laws (15) and (17) on every reference of the model, simulated through the evaluation (shared with
+    the checks that simulated the same reference)."""
     from .costs import two_norm_trapezoid
     from .plots import tracking_plot
     from .references import constant
-    from .simulation import simulate
 
-    if tracker is None:
+    if ev.tracker_error is not None:
         return []
+    variant = ev
     p = variant.problem
     refs = dict(variant.references) or {"constant r∞": constant(variant.horizon + 1, variant.r_const, r=p.r)}
     out = []
@@ -284,7 +282,7 @@ def _tracking_section(variant, tracker) -> list[dict]:
         try:
             trajs = {}
             for law, label in (("preview", "preview (15)"), ("extrapolation", "extrapolation (17)")):
-                trajs[label] = simulate(p, tracker, ref, variant.x0, law=law, estimator=None, seed=SIM_SEED)
+                trajs[label] = ev.simulate(ref, law=law)
             entry["plot"] = _plot_or_error(
                 tracking_plot, trajs, title=f"reference “{name}”: preview (solid) vs extrapolation (dashed)",
                 output_labels=p.output_labels, input_labels=p.input_labels,
@@ -336,22 +334,30 @@ def _json_payload(variant_meta: dict, results: Sequence[CheckResult], prov: dict
     return json.dumps(to_jsonable(payload), indent=1, default=str, allow_nan=False)
 
 
-def render_report(variant, results: Sequence[CheckResult], *, command: str | None = None,
+def render_report(model, results: Sequence[CheckResult], *, command: str | None = None,
                   prov: dict | None = None) -> str:
     """The HTML report of one model variant (a self-contained page).
 
+    It renders from ``results`` and the model's :class:`~lqt_verify.evaluation.Evaluation` only: pass the
+    evaluation the checks ran on, and nothing (design, simulations) is computed again.
+
     Parameters
     ----------
-    variant : Variant
-        The model (built-in or from :func:`~lqt_verify.modelfile.load_model`).
+    model : Evaluation or Variant
+        The model (built-in or from :func:`~lqt_verify.modelfile.load_model`), preferably the evaluation
+        the checks ran on.
     results : sequence of CheckResult
         Its check results (any verdicts, including ``error``).
     command : str, optional
         The command line recorded in the provenance section (default: ``sys.argv``).
     """
+    from .evaluation import evaluation_of
+
+    ev = evaluation_of(model)
+    variant = ev.variant
     p = variant.problem
     prov = prov if prov is not None else provenance(command=command)
-    des = _design_section(variant)
+    des = _design_section(ev)
     matrices = [("A", p.A), ("B", p.B), ("Cr", p.Cr)] + ([("C", p.C)] if p.C is not None else []) + \
         [("Q1", p.Q1), ("Q2", p.Q2), ("R", p.R), ("Q = C̄ᵀQ1C̄ + CrᵀQ2Cr (5)", p.Q), ("C̄ (4)", p.Cbar)]
     ctx = {
@@ -362,7 +368,7 @@ def render_report(variant, results: Sequence[CheckResult], *, command: str | Non
         "weights": [("Q1", _weight_text(p.Q1)), ("Q2", _weight_text(p.Q2)), ("R", _weight_text(p.R))],
         "design": des,
         "eig": _eigen_section(variant, des["phi"]),
-        "tracking": _tracking_section(variant, des["tracker"]),
+        "tracking": _tracking_section(ev),
         "checks": _check_sections(results),
         "counts": _counts(r.verdict for r in results),
         "prov": prov,
@@ -404,7 +410,7 @@ class ReportSummary:
                 "seconds": self.seconds}
 
 
-def write_report(variant, results: Sequence[CheckResult], out_dir, *, stem: str | None = None,
+def write_report(model, results: Sequence[CheckResult], out_dir, *, stem: str | None = None,
                  command: str | None = None, warnings: Sequence[str] = ()) -> ReportSummary:
     """Render and atomically write ``<stem>.html`` and ``<stem>.json`` into ``out_dir``.
 
@@ -412,13 +418,17 @@ def write_report(variant, results: Sequence[CheckResult], out_dir, *, stem: str 
     the previous files untouched. ``warnings`` (Python warnings raised while the checks ran) are
     listed in the provenance section and the JSON.
     """
+    from .evaluation import evaluation_of
+
+    ev = evaluation_of(model)
+    variant = ev.variant
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = stem or safe_stem(variant.name)
     prov = provenance(command=command)
     prov["warnings"] = list(warnings)
-    html = render_report(variant, results, prov=prov)
-    js = _json_payload(_variant_meta(variant), results, prov)
+    html = render_report(ev, results, prov=prov)
+    js = _json_payload(variant_meta(variant), results, prov)
     atomic_write_text(out_dir / f"{stem}.json", js)
     atomic_write_text(out_dir / f"{stem}.html", html)
     return ReportSummary(name=variant.name, stem=stem, description=variant.description, case=variant.problem.case,
@@ -449,150 +459,14 @@ def write_index(summaries: Sequence[ReportSummary], out_dir, *, command: str | N
     return atomic_write_text(out_dir / "index.html", html)
 
 
-# --------------------------------------------------------------------------- many models
-@dataclass(frozen=True)
-class ModelSpec:
-    """A picklable handle on a model: a built-in variant name or a model file path."""
-
-    kind: str
-    """``"variant"`` or ``"model"``"""
-    ref: str
-    name: str | None = None
-    """the model's name when already known (gives the report's file name)"""
-
-    def load(self):
-        if self.kind == "variant":
-            from .variants import get_variant
-
-            return get_variant(self.ref)
-        from .modelfile import load_model
-
-        return load_model(self.ref)
-
-    @property
-    def label(self) -> str:
-        if self.name:
-            return self.name
-        return self.ref if self.kind == "variant" else Path(self.ref).stem
+def render_error_page(name: str, error: str, tb: str, *, command: str | None = None) -> str:
+    """A minimal page for a model whose report could not be built (the error and its traceback)."""
+    return _render_template("error.html", name=name, error=error, tb=tb, prov=provenance(command=command))
 
 
-def build_one(spec: ModelSpec, out_dir, *, stem: str, only: Sequence[str] | None = None,
-              command: str | None = None, results: Sequence[CheckResult] | None = None) -> ReportSummary:
-    """Load one model, run its checks (or use ``results``), write its report; never raises.
+def preload() -> None:
+    """Import matplotlib and compile the templates now (so that forked workers inherit them)."""
+    from .plots import _plt
 
-    A failure of the whole variant (it cannot be built, or its report cannot be rendered) gives a
-    summary with ``error`` set and, where possible, a minimal report page showing the error.
-    """
-    t0 = time.perf_counter()
-    name = spec.label
-    try:
-        variant = spec.load()
-        name = variant.name
-        if results is None:
-            from .checks import run_checks
-
-            with _warnings.catch_warnings(record=True) as caught:
-                _warnings.simplefilter("default")  # each distinct warning once, recorded instead of printed
-                results = run_checks(variant, only=only)
-            seen = dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)
-            warns = list(seen)[:50]
-        else:
-            warns = []
-        summary = write_report(variant, results, out_dir, stem=stem, command=command, warnings=warns)
-    except Exception as exc:  # noqa: BLE001 - shown in the index as an error
-        msg = f"{type(exc).__name__}: {exc}"
-        summary = ReportSummary(name=name, stem=stem, error=msg,
-                                verdicts={r.id: r.verdict for r in (results or [])})
-        try:
-            page = _render_template("error.html", name=name, error=msg, tb=traceback.format_exc(limit=6),
-                                    prov=provenance(command=command))
-            atomic_write_text(Path(out_dir) / f"{stem}.html", page)
-            summary.html = f"{stem}.html"
-        except Exception:  # noqa: BLE001
-            pass
-    summary.seconds = time.perf_counter() - t0
-    return summary
-
-
-def _unique_stems(specs: Sequence[ModelSpec]) -> list[str]:
-    seen: dict[str, int] = {}
-    out = []
-    for s in specs:
-        stem = safe_stem(s.label)
-        if stem.lower() == "index":
-            stem = "index-model"
-        k = seen.get(stem.lower(), 0)
-        seen[stem.lower()] = k + 1
-        out.append(stem if k == 0 else f"{stem}-{k + 1}")
-    return out
-
-
-def _pool_context():
-    import multiprocessing as mp
-
-    methods = mp.get_all_start_methods()
-    return mp.get_context("fork" if "fork" in methods else "spawn")
-
-
-def generate_reports(specs: Sequence[ModelSpec], out_dir, *, only: Sequence[str] | None = None,
-                     jobs: int | None = None, command: str | None = None,
-                     progress: Callable[[int, int, ReportSummary], None] | None = None) -> list[ReportSummary]:
-    """Write one report per model of ``specs`` and ``index.html`` into ``out_dir``.
-
-    Parameters
-    ----------
-    specs : sequence of ModelSpec
-        The models (built-in variant names or model file paths).
-    out_dir : path
-        Created if needed.
-    only : sequence of str, optional
-        Check ids to run (default: all registered checks).
-    jobs : int, optional
-        Worker processes (default :func:`os.cpu_count`); ``1`` runs in this process.
-    progress : callable, optional
-        ``progress(done, total, summary)`` after each model.
-
-    Returns
-    -------
-    list of ReportSummary
-        In the order of ``specs``.
-    """
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    stems = _unique_stems(specs)
-    jobs = max(1, int(jobs or os.cpu_count() or 1))
-    total = len(specs)
-    summaries: list[ReportSummary | None] = [None] * total
-    if jobs == 1 or total <= 1:
-        for i, (spec, stem) in enumerate(zip(specs, stems)):
-            summaries[i] = build_one(spec, out_dir, stem=stem, only=only, command=command)
-            if progress:
-                progress(i + 1, total, summaries[i])
-    else:
-        ctx = _pool_context()
-        if ctx.get_start_method() == "fork":
-            # import the heavy modules once here so that every forked worker inherits them
-            from .checks import check_ids
-            from .plots import _plt
-
-            _plt()
-            check_ids()
-            _env()
-        with ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=ctx) as pool:
-            futs = {pool.submit(build_one, spec, out_dir, stem=stem, only=only, command=command): i
-                    for i, (spec, stem) in enumerate(zip(specs, stems))}
-            done = 0
-            for fut in as_completed(futs):
-                i = futs[fut]
-                try:
-                    summaries[i] = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a dead worker process
-                    summaries[i] = ReportSummary(name=specs[i].label, stem=stems[i],
-                                                 error=f"worker failed: {type(exc).__name__}: {exc}")
-                done += 1
-                if progress:
-                    progress(done, total, summaries[i])
-    out = [s for s in summaries if s is not None]
-    write_index(out, out_dir, command=command, seconds=time.perf_counter() - t0)
-    return out
+    _plt()
+    _env()

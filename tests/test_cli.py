@@ -167,7 +167,7 @@ def test_report_subcommand(capsys, tmp_path, fixture_checks):
 
 def test_report_all_selects_every_variant(capsys, tmp_path, monkeypatch):
     """``report --all`` (and no selection) hands every built-in variant to the generator, with the jobs asked."""
-    import lqt_verify.report as report
+    import lqt_verify.runner as runner
 
     seen = {}
 
@@ -175,7 +175,7 @@ def test_report_all_selects_every_variant(capsys, tmp_path, monkeypatch):
         seen["specs"], seen["kw"] = list(specs), kw
         return []
 
-    monkeypatch.setattr(report, "generate_reports", fake_generate)
+    monkeypatch.setattr(runner, "generate_reports", fake_generate)
     for argv in (["report", "--all"], ["report"]):
         code, out, _ = _run(capsys, *argv, "--out", str(tmp_path), "--jobs", "3")
         assert code == 0 and "wrote 0 report(s)" in out

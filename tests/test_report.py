@@ -20,7 +20,8 @@ from lqt_verify import report
 from lqt_verify import tolerances as tol
 from lqt_verify.design import design
 from lqt_verify.modelfile import dump_model, load_model
-from lqt_verify.report import ModelSpec, build_one, generate_reports, write_index, write_report
+from lqt_verify.report import write_index, write_report
+from lqt_verify.runner import ModelSpec, build_one, generate_reports
 from lqt_verify.results import CheckResult, to_jsonable
 from lqt_verify.variants import get_variant
 
@@ -259,7 +260,9 @@ def test_certificate_table_grades_12_as_design_does():
     tracker = design(v.problem)  # accepted: (12) holds
     M = np.eye(v.problem.n) - tracker.phi
     assert np.linalg.cond(M) > tol.MAX_CONDITION  # the raw number alone would have failed the row
-    rows = {c["name"]: c for c in report._design_section(v)["certificates"]}
+    from lqt_verify.evaluation import Evaluation
+
+    rows = {c["name"]: c for c in report._design_section(Evaluation(v))["certificates"]}
     graded = rows["cond(I − A + B Kx), equilibrated (12)"]
     assert graded["passed"] is True and graded["tolerance"] == tol.MAX_CONDITION
     assert graded["value"] <= tol.MAX_CONDITION < np.linalg.cond(M)

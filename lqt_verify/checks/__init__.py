@@ -1,8 +1,22 @@
 """Checks: one verdict per claim of the paper and per model variant.
 
-Each check is a function ``check(variant) -> CheckResult`` registered under a stable id with
-:func:`check`. :func:`run_checks` runs them (all, or the ids given) and turns an unexpected
-exception into an ``error`` verdict so that one failure never hides the other results.
+Each check is a function registered under a stable id with :func:`check`; the registered callable takes
+a model — a :class:`~lqt_verify.variants.Variant` or its :class:`~lqt_verify.evaluation.Evaluation` — and
+returns a :class:`~lqt_verify.results.CheckResult`. :func:`run_checks` builds **one** evaluation per model
+and hands it to every check, so the DARE, the tracker, the steady states and the simulations are computed
+once and shared (and the report renders from the same evaluation). A check declares what it needs
+(``needs=``) and when it applies (``applies=``, a tuple of :class:`Precondition`); an unmet precondition
+gives ``not-applicable`` with the precondition's reason, uniformly. An unexpected exception becomes an
+``error`` verdict so that one failure never hides the other results.
+
+Adding a check means writing one decorated function in one module of this package::
+
+    @check("my_claim", claim="…the paper's sentence…", equations="(15)", needs="tracker",
+           applies=(R_LE_M,))
+    def my_claim(ev, res, tracker):
+        res.measure("…", value, tolerance)
+        ...
+        return res
 
 Report conventions for ``CheckResult.details`` (rendered generically by the HTML report):
 
@@ -18,45 +32,70 @@ import time
 import traceback
 from typing import Callable, Iterable
 
-from ..results import ERROR, CheckResult
+from ..results import ERROR, NOT_APPLICABLE, CheckResult
+from .preconditions import Precondition
 
-__all__ = ["check", "CHECKS", "check_ids", "run_check", "run_checks"]
+__all__ = ["check", "CHECKS", "check_ids", "run_check", "run_checks", "Precondition"]
 
 #: id -> (function, claim in words, equations)
 CHECKS: dict[str, tuple[Callable, str, str]] = {}
+#: id -> the preconditions declared with the check (see :mod:`lqt_verify.checks.preconditions`)
+PRECONDITIONS: dict[str, tuple[Precondition, ...]] = {}
 
 
-def check(check_id: str, *, claim: str, equations: str, needs: str | None = None):
-    """Decorator registering a check under ``check_id``; the registered callable takes ``(variant)``.
+def check(check_id: str, *, claim: str, equations: str, needs: str | None = None,
+          applies: tuple[Precondition, ...] = (), kind: str = ""):
+    """Decorator registering a check under ``check_id``; the registered callable takes ``(model)``.
 
-    The decorated function receives a fresh result for ``check_id`` (verdict ``error`` until it sets one) and,
-    with ``needs``, what it depends on — computed here once, for every check alike:
+    ``model`` is a :class:`~lqt_verify.variants.Variant` or an :class:`~lqt_verify.evaluation.Evaluation`;
+    the decorated function always receives the evaluation (which reads like the variant: ``ev.problem``,
+    ``ev.x0`` …), a fresh result for ``check_id`` (verdict ``error`` until it sets one) and, with ``needs``,
+    what it depends on — taken from the evaluation, so computed once per model for every check alike:
 
-    * ``needs=None``: ``fn(variant, res)``;
-    * ``needs="tracker"``: ``fn(variant, res, tracker)`` with ``design(variant.problem)``; when the tracker of
-      (9)/(14) does not exist the result is ``not-applicable`` with the reason and ``fn`` is not called;
-    * ``needs="partial"``: ``fn(variant, res, partial)`` with
-      :func:`~lqt_verify.checks._common.partial_design` (P, Kx, φ, F even where (14) fails); when the DARE
+    * ``needs=None``: ``fn(ev, res)``;
+    * ``needs="tracker"``: ``fn(ev, res, tracker)`` with ``ev.tracker``; when the tracker of (9)/(14) does
+      not exist the result is ``not-applicable`` with the reason and ``fn`` is not called;
+    * ``needs="partial"``: ``fn(ev, res, partial)`` with a
+      :class:`~lqt_verify.checks._common.PartialDesign` (P, Kx, φ, F even where (14) fails); when the DARE
       itself fails the result stays ``error`` with the reason.
+
+    ``applies`` lists :class:`~lqt_verify.checks.preconditions.Precondition` s tested before anything is
+    computed: the first that fails makes the result ``not-applicable`` with its reason.
     """
     if needs not in (None, "tracker", "partial"):
         raise ValueError(f"needs: expected None, 'tracker' or 'partial', found {needs!r}")
+    applies = tuple(applies)
+    for pre in applies:
+        if not isinstance(pre, Precondition):
+            raise TypeError(f"applies: expected Precondition objects, found {type(pre).__name__}")
 
     def deco(fn):
         if check_id in CHECKS:
             raise ValueError(f"check {check_id!r} registered twice")
 
         @functools.wraps(fn)
-        def run(variant):
+        def run(model):
+            from ..evaluation import evaluation_of
             from ._common import new_result, partial_design_or_error, tracker_or_na
 
+            ev = evaluation_of(model)
             res = new_result(check_id)
+            for pre in applies:
+                why = pre.unmet(ev)
+                if why is not None:
+                    res.verdict = NOT_APPLICABLE
+                    res.reason = why
+                    return res
             if needs is None:
-                return fn(variant, res)
-            dep = tracker_or_na(variant, res) if needs == "tracker" else partial_design_or_error(variant.problem, res)
-            return res if dep is None else fn(variant, res, dep)
+                return fn(ev, res)
+            dep = tracker_or_na(ev, res) if needs == "tracker" else partial_design_or_error(ev, res)
+            return res if dep is None else fn(ev, res, dep)
 
         CHECKS[check_id] = (run, claim, equations)
+        from ..results import register_kind  # what the claim is: a key of lqt_verify.results.KINDS
+
+        register_kind(check_id, kind)
+        PRECONDITIONS[check_id] = applies
         return run
 
     return deco
@@ -76,25 +115,35 @@ def check_ids() -> list[str]:
     return list(CHECKS)
 
 
-def run_check(check_id: str, variant) -> CheckResult:
-    """Run one check; an unexpected exception becomes verdict ``error`` with the traceback's last line."""
+def run_check(check_id: str, model) -> CheckResult:
+    """Run one check on ``model`` (a Variant or an Evaluation); an unexpected exception becomes verdict
+    ``error`` with the traceback's last line."""
+    from ..evaluation import evaluation_of
+
     _load()
     fn, claim, eqs = CHECKS[check_id]
+    ev = evaluation_of(model)
     t0 = time.perf_counter()
     try:
-        res = fn(variant)
+        res = fn(ev)
     except Exception as exc:  # noqa: BLE001 - a check must never take the run down
         tb = traceback.format_exc(limit=3)
         res = CheckResult(id=check_id, claim=claim, equations=eqs, verdict=ERROR,
                           reason=f"{type(exc).__name__}: {exc}", details={"traceback": tb})
-    res.variant = variant.name
+    res.variant = ev.name
     res.seconds = time.perf_counter() - t0
     return res
 
 
-def run_checks(variant, only: Iterable[str] | None = None, *, progress: Callable[[str], None] | None = None
+def run_checks(model, only: Iterable[str] | None = None, *, progress: Callable[[str], None] | None = None
                ) -> list[CheckResult]:
-    """Run the checks ``only`` (default: all) on ``variant``, in registration order."""
+    """Run the checks ``only`` (default: all) on ``model``, in registration order.
+
+    ``model`` is a Variant (a fresh :class:`~lqt_verify.evaluation.Evaluation` is built for it) or an
+    Evaluation (whose cached design and simulations are reused, e.g. by the report afterwards).
+    """
+    from ..evaluation import evaluation_of
+
     ids = check_ids()
     if only is not None:
         wanted = list(only)
@@ -104,9 +153,10 @@ def run_checks(variant, only: Iterable[str] | None = None, *, progress: Callable
 
             raise InputError(f"check id: expected one of {ids}, found {unknown}")
         ids = [c for c in ids if c in wanted]
+    ev = evaluation_of(model)
     out = []
     for cid in ids:
         if progress is not None:
             progress(cid)
-        out.append(run_check(cid, variant))
+        out.append(run_check(cid, ev))
     return out

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import Tracker, _closed_loop_at_one, _rank_F, design, solve_dare, state_feedback_gain
+from ..design import Regulator, Tracker
 from ..errors import NumericalError
-from ..results import ERROR, NOT_APPLICABLE, CheckResult
+from ..results import NOT_APPLICABLE, CheckResult
 from . import CHECKS
 
 __all__ = ["new_result", "PartialDesign", "partial_design", "partial_design_or_error", "tracker_or_na"]
@@ -16,61 +16,94 @@ __all__ = ["new_result", "PartialDesign", "partial_design", "partial_design_or_e
 
 def new_result(check_id: str) -> CheckResult:
     """A result for ``check_id`` with the registered claim/equations; verdict to be set by the check."""
+    from ..results import ERROR
+
     _, claim, eqs = CHECKS[check_id]
     return CheckResult(id=check_id, claim=claim, equations=eqs, verdict=ERROR)
 
 
 @dataclass(frozen=True, eq=False)
 class PartialDesign:
-    """P, Kx, F of a problem computed step by step, so that checks can inspect F even when (14) fails."""
+    """The regulator stage (P, Kx, φ, F) with the tracker of (14) or its error, so that checks can inspect
+    F even when (14) fails. Built from one :class:`~lqt_verify.evaluation.Evaluation` (nothing recomputed)."""
 
-    P: np.ndarray
-    Kx: np.ndarray
-    phi: np.ndarray
-    F: np.ndarray | None
-    """None when I − φ is numerically singular (then ``error`` says so)"""
-    F_scale: float
-    """‖C_r‖·‖(I − φ)^-1 B‖: the size F would have without cancellation (reference of the rank test)"""
+    regulator: Regulator
     tracker: Tracker | None
     error: Exception | None
+    """why there is no tracker (rank-deficient F, singular I − φ), else None"""
+
+    @property
+    def P(self) -> np.ndarray:
+        return self.regulator.P
+
+    @property
+    def Kx(self) -> np.ndarray:
+        return self.regulator.Kx
+
+    @property
+    def phi(self) -> np.ndarray:
+        return self.regulator.phi
+
+    @property
+    def F(self) -> np.ndarray | None:
+        """None when I − φ is numerically singular (then ``error`` says so)"""
+        return self.regulator.F
+
+    @property
+    def F_scale(self) -> float:
+        """‖C_r‖·‖(I − φ)^-1 B‖: the size F would have without cancellation (reference of the rank test)"""
+        return self.regulator.F_scale
 
     def rank_F(self) -> tuple[int, np.ndarray, float]:
         """(rank, singular values, threshold) of F, with the same test as :func:`lqt_verify.design.design`."""
-        return _rank_F(self.F, self.F_scale)
+        return self.regulator.rank_F()
 
 
-def partial_design(problem) -> PartialDesign:
-    P = solve_dare(problem.A, problem.B, problem.Q, problem.R)
-    Kx = state_feedback_gain(problem.A, problem.B, problem.R, P)
-    phi = problem.A - problem.B @ Kx
-    try:
-        X = np.linalg.solve(_closed_loop_at_one(problem, Kx), problem.B)
-    except NumericalError as exc:  # (12) numerically violated: F of (14) cannot be formed
-        return PartialDesign(P=P, Kx=Kx, phi=phi, F=None, F_scale=float("nan"), tracker=None, error=exc)
-    F = problem.Cr @ X
-    F_scale = float(np.linalg.norm(problem.Cr, 2) * np.linalg.norm(X, 2))
-    try:
-        tr, err = design(problem), None
-    except NumericalError as exc:
-        tr, err = None, exc
-    return PartialDesign(P=P, Kx=Kx, phi=phi, F=F, F_scale=F_scale, tracker=tr, error=err)
+def partial_design(model) -> PartialDesign:
+    """The :class:`PartialDesign` of ``model`` (a TrackingProblem, Variant or Evaluation).
+
+    Raises the regulator's :class:`~lqt_verify.errors.NumericalError` (the DARE failed).
+    """
+    from ..evaluation import Evaluation
+    from ..problem import TrackingProblem
+    from ..variants import Variant
+
+    if isinstance(model, TrackingProblem):
+        from ..design import design, regulator
+
+        reg = regulator(model)
+        try:
+            return PartialDesign(regulator=reg, tracker=design(model, regulator_stage=reg), error=None)
+        except NumericalError as exc:
+            return PartialDesign(regulator=reg, tracker=None, error=exc)
+    ev = model if isinstance(model, Evaluation) else Evaluation(model) if isinstance(model, Variant) else None
+    if ev is None:
+        from ..errors import InputError
+
+        raise InputError(f"model: expected a TrackingProblem, Variant or Evaluation, found {type(model).__name__}")
+    reg = ev.regulator
+    return PartialDesign(regulator=reg, tracker=None if ev.tracker_error else ev.tracker, error=ev.tracker_error)
 
 
-def partial_design_or_error(problem, res: CheckResult) -> PartialDesign | None:
+def partial_design_or_error(model, res: CheckResult) -> PartialDesign | None:
     """:func:`partial_design`, or None after writing the numerical failure (the DARE) into ``res.reason``
     (the verdict stays ``error``: the check could not run)."""
     try:
-        return partial_design(problem)
+        return partial_design(model)
     except NumericalError as exc:
         res.reason = f"{type(exc).__name__}: {exc}"
         return None
 
 
-def tracker_or_na(variant, res: CheckResult) -> Tracker | None:
-    """``design(problem)``, or None after marking ``res`` not-applicable with the reason."""
-    try:
-        return design(variant.problem)
-    except NumericalError as exc:
-        res.verdict = NOT_APPLICABLE
-        res.reason = (f"the tracker of (9)/(14) does not exist for this model: {type(exc).__name__}: {exc}")
-        return None
+def tracker_or_na(model, res: CheckResult) -> Tracker | None:
+    """The tracker of ``model`` (Variant or Evaluation, taken from its evaluation), or None after marking
+    ``res`` not-applicable with the reason."""
+    from ..evaluation import evaluation_of
+
+    ev = evaluation_of(model)
+    err = ev.tracker_error
+    if err is None:
+        return ev.tracker
+    res.verdict = NOT_APPLICABLE
+    res.reason = f"the tracker of (9)/(14) does not exist for this model: {type(err).__name__}: {err}"
+    return None
