@@ -7,9 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as v
+from . import tolerances as tol
 from .design import Tracker
-from .errors import InputError, ShapeError
-from .estimation import Estimator
+from .errors import InputError, NumericalError, ProblemMismatchError, ShapeError, SimulationDivergedError
+from .estimation import Estimator, check_stable
 from .problem import TrackingProblem
 from .references import as_reference
 
@@ -40,6 +41,8 @@ class Trajectory:
     """estimates x̂_k (with an estimator), K + 1 rows"""
     y: np.ndarray | None = None
     """measured outputs y_k = C x_k + v_k (with an estimator), K + 1 rows"""
+    plant_mismatch: bool = False
+    """True when the state was propagated with a ``plant=`` other than the design problem"""
 
     @property
     def t(self) -> np.ndarray:
@@ -65,14 +68,29 @@ def propagate(phi, drive, x0) -> np.ndarray:
     from scipy.linalg import schur
     from scipy.signal import lfilter
 
-    phi = np.asarray(phi, dtype=float)
-    drive = np.asarray(drive, dtype=float)
-    K, n = drive.shape
+    phi = v.as_matrix("phi", phi)
+    n = phi.shape[0]
+    if phi.shape != (n, n):
+        raise ShapeError(f"phi: expected a square matrix, found shape {phi.shape}")
+    if np.ndim(drive) == 2 and np.shape(drive)[0] == 0:  # K = 0 steps: nothing to propagate
+        drive = np.zeros((0, n)) if np.shape(drive)[1] == n else np.asarray(drive)
+    else:
+        drive = v.as_array("drive", drive, ndim=2)
+    if drive.shape[1] != n:
+        raise ShapeError(f"drive: expected shape (K, {n}), found {drive.shape}")
+    x0 = v.as_array("x0", x0, ndim=1)
+    if x0.shape != (n,):
+        raise ShapeError(f"x0: expected shape ({n},), found {x0.shape}")
+    K = drive.shape[0]
     out = np.empty((K + 1, n))
     out[0] = x0
     if K == 0:
         return out
-    T, Z = schur(phi, output="complex")
+    try:
+        T, Z = schur(phi, output="complex")
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise NumericalError(f"phi: the complex Schur form of the closed-loop matrix failed (condition "
+                             f"{np.linalg.cond(phi):.3g}): {exc}") from None
     h = drive @ Z.conj()  # rows (Z^H d_k)^T
     z0 = Z.conj().T @ np.asarray(x0, dtype=float)
     z = np.empty((K + 1, n), dtype=complex, order="F")  # z[k] = Z^H x_k; columns contiguous for the filters
@@ -85,14 +103,95 @@ def propagate(phi, drive, x0) -> np.ndarray:
     return out
 
 
+def _check_problem(problem, tracker) -> None:
+    """``problem`` must be ``tracker.problem`` (the same object, or one with equal matrices)."""
+    if not isinstance(tracker, Tracker):
+        raise InputError(f"tracker: expected a Tracker from design(problem), found {type(tracker).__name__}")
+    if not isinstance(problem, TrackingProblem):
+        raise InputError(f"problem: expected a TrackingProblem, found {type(problem).__name__}")
+    tp = tracker.problem
+    if tp is problem:
+        return
+    hint = ("simulate() propagates the problem the tracker was designed for; for a model-mismatch study pass "
+            "the tracker's own problem and the true plant as plant=")
+    if (tp.n, tp.m, tp.r) != (problem.n, problem.m, problem.r):
+        raise ProblemMismatchError(f"problem: expected tracker.problem's dimensions (n, m, r) = {(tp.n, tp.m, tp.r)}, "
+                                   f"found {(problem.n, problem.m, problem.r)}; {hint}")
+    for name in ("A", "B", "Cr", "C", "Q1", "Q2", "R"):
+        a, b = getattr(tp, name), getattr(problem, name)
+        if a is None and b is None:
+            continue
+        if a is None or b is None or a.shape != b.shape or not np.array_equal(a, b):
+            if a is None or b is None or a.shape != b.shape:
+                found = f"{name} {'missing' if b is None else 'given'} where tracker.problem has " \
+                        f"{'none' if a is None else 'one of shape ' + str(a.shape)}"
+            else:
+                found = f"a different {name} (‖Δ{name}‖/‖{name}‖ = {tol.rel_diff(b, a):.3g})"
+            raise ProblemMismatchError(f"problem: expected tracker.problem (the problem the tracker was designed "
+                                       f"for) or an equal one, found {found}; {hint}")
+
+
+def _check_plant(problem, plant) -> TrackingProblem:
+    if plant is None:
+        return problem
+    if not isinstance(plant, TrackingProblem):
+        raise InputError(f"plant: expected a TrackingProblem (the true A, B, Cr, C), found {type(plant).__name__}")
+    if (plant.n, plant.m, plant.r) != (problem.n, problem.m, problem.r):
+        raise ProblemMismatchError(f"plant: expected the dimensions (n, m, r) = {(problem.n, problem.m, problem.r)} "
+                                   f"of the design problem, found {(plant.n, plant.m, plant.r)}")
+    return plant
+
+
+def _check_estimator(problem, plant, estimator) -> np.ndarray:
+    """Validate the estimator against the problem; return the true measurement matrix."""
+    if not isinstance(estimator, Estimator):
+        raise InputError(f"estimator: expected an Estimator (lqt_verify.estimation), found {type(estimator).__name__}")
+    if estimator.n != problem.n:
+        raise ProblemMismatchError(f"estimator: expected an estimator of n = {problem.n} states, found "
+                                   f"C of shape {estimator.C.shape} and L of shape {estimator.L.shape}")
+    check_stable(estimator, problem.A)
+    if plant is problem or plant.C is None:
+        return estimator.C
+    if plant.C.shape != estimator.C.shape:
+        raise ProblemMismatchError(f"plant: expected a measured-output matrix C of shape {estimator.C.shape} "
+                                   f"(the estimator's), found {plant.C.shape}")
+    return plant.C
+
+
+def _check_finite(K: int, **signals) -> None:
+    """Raise :class:`SimulationDivergedError` naming the first signal and step that is NaN/inf."""
+    for name, arr in signals.items():
+        if arr is None or np.all(np.isfinite(arr)):
+            continue
+        bad = np.flatnonzero(~np.all(np.isfinite(arr.reshape(arr.shape[0], -1)), axis=1))
+        k = int(bad[0])
+        last = arr[:k][np.all(np.isfinite(arr[:k].reshape(k, -1)), axis=1)] if k else arr[:0]
+        big = float(np.max(np.abs(last))) if last.size else float("nan")
+        raise SimulationDivergedError(
+            f"{name}: the simulation diverged: non-finite {name}_k from k = {k} of K = {K} (largest finite "
+            f"|{name}| before: {big:.3g}); the closed loop is unstable or overflows")
+
+
 def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: str = "preview",
-             estimator: Estimator | None = None, xhat0=None, noise: bool = True, seed: int | None = 0) -> Trajectory:
+             estimator: Estimator | None = None, xhat0=None, noise: bool = True, seed: int | None = 0,
+             plant: TrackingProblem | None = None) -> Trajectory:
     """Simulate :math:`x_{k+1} = A x_k + B u_k` under law (15) or (17) for K = len(reference) − 1 steps.
 
     Laws
     ----
     ``"preview"`` (15): :math:`u_k = -K_x x_k + K_Q r_{k+1} - K_S r_{k+2}` (one-step preview).
     ``"extrapolation"`` (17): :math:`u_k = -K_x x_k + K_S r_k + (K_Q - 2K_S) r_{k+1}`.
+
+    Problem, tracker and plant
+    --------------------------
+    ``problem`` must be ``tracker.problem``: the same object or one with equal A, B, C_r, C, Q1, Q2, R
+    (a tracker knows the problem it was designed for, so a different one would propagate one plant and
+    measure another). Any other problem is a :class:`~lqt_verify.errors.ProblemMismatchError`.
+    A model-mismatch study says so explicitly with the keyword-only ``plant``: a
+    :class:`~lqt_verify.problem.TrackingProblem` of the same n, m, r whose A, B propagate the state,
+    whose C_r gives ``y_r`` and ``e``, and whose C (if given; else the estimator's) gives the
+    measurements. The law's gains and the estimator's prediction :math:`\\bar x_k = A\\hat x_{k-1} + Bu_{k-1}`
+    keep the design problem's matrices. ``plant=None`` (the default) is the design problem itself.
 
     End of a finite reference
     -------------------------
@@ -107,13 +206,28 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
     The prior estimate is ``xhat0`` (default zero), so :math:`\\hat x_0 = \\bar x_0 + L_o(y_0 - C\\bar x_0)`.
     When ``noise`` is true and the estimator carries covariances W/V, seeded Gaussian process noise
     :math:`w_k \\sim N(0, W)` and measurement noise :math:`v_k \\sim N(0, V)` are added.
+
+    Raises
+    ------
+    ShapeError, NotRealError, NotFiniteError
+        reference, x0 or xhat0 of the wrong shape, complex, or NaN/inf.
+    InputError
+        An unknown ``law``, a ``seed`` that is not an integer, arguments of the wrong type.
+    ProblemMismatchError
+        ``problem`` is not ``tracker.problem``; ``plant`` or ``estimator`` of other dimensions.
+    UnstableEstimatorError, NotStabilizingError
+        :math:`\\rho((I - L_o C) A) \\ge 1` for the design problem's A (see
+        :func:`~lqt_verify.estimation.check_stable`).
+    SimulationDivergedError
+        The simulated x, u or x̂ overflowed to NaN/inf (e.g. a ``plant`` the law does not stabilize):
+        never an all-NaN trajectory returned silently.
     """
     if law not in LAWS:
         raise InputError(f"law: expected one of {LAWS} ((15) or (17)), found {law!r}")
-    if tracker.problem is not problem:
-        # allow equal-but-distinct objects; check dimensions at least
-        if (tracker.problem.n, tracker.problem.m, tracker.problem.r) != (problem.n, problem.m, problem.r):
-            raise ShapeError("tracker: was designed for a problem of different dimensions")
+    _check_problem(problem, tracker)
+    plant = _check_plant(problem, plant)
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+        raise InputError(f"seed: expected an integer or None, found {type(seed).__name__} {seed!r}")
     ref = as_reference(reference, problem.r)
     K = ref.shape[0] - 1
     x0 = v.as_array("x0", x0, ndim=1)
@@ -121,7 +235,8 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
         raise ShapeError(f"x0: expected shape ({problem.n},), found {x0.shape}")
     held = 1 if (law == "preview" and K >= 1) else 0
     ext = np.vstack([ref, ref[-1:]])  # r_{K+1} := r_K
-    A, B = problem.A, problem.B
+    A, B = problem.A, problem.B  # the model: the estimator's prediction
+    Ap, Bp = plant.A, plant.B  # the plant: the state's propagation
     n, m = problem.n, problem.m
     x = np.empty((K + 1, n))
     u = np.empty((K, m))
@@ -133,30 +248,34 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
     else:
         ff = ref[:K] @ KS.T + ref[1:K + 1] @ (KQ - 2 * KS).T
     xhat = y = None
-    if estimator is None:
-        x[:] = propagate(tracker.phi, ff @ B.T, x0)
-        u[:] = -x[:K] @ Kx.T + ff
-    else:
-        C, L = estimator.C, estimator.L
-        p = C.shape[0]
-        rng = np.random.default_rng(seed)
-        use_w = noise and estimator.W is not None
-        use_v = noise and estimator.V is not None
-        w = rng.multivariate_normal(np.zeros(n), estimator.W, size=K) if use_w else np.zeros((K, n))
-        vn = rng.multivariate_normal(np.zeros(p), estimator.V, size=K + 1) if use_v else np.zeros((K + 1, p))
-        xhat = np.empty((K + 1, n))
-        y = np.empty((K + 1, p))
-        xbar = np.zeros(n) if xhat0 is None else v.as_array("xhat0", xhat0, ndim=1)
-        if xbar.shape != (n,):
-            raise ShapeError(f"xhat0: expected shape ({n},), found {xbar.shape}")
-        for k in range(K + 1):
-            y[k] = C @ x[k] + vn[k]
-            xhat[k] = xbar + L @ (y[k] - C @ xbar)
-            if k == K:
-                break
-            u[k] = -Kx @ xhat[k] + ff[k]
-            x[k + 1] = A @ x[k] + B @ u[k] + w[k]
-            xbar = A @ xhat[k] + B @ u[k]
-    y_r = x @ problem.Cr.T
+    with np.errstate(over="ignore", invalid="ignore"):
+        if estimator is None:
+            phi = tracker.phi if plant is problem else Ap - Bp @ Kx
+            x[:] = propagate(phi, ff @ Bp.T, x0)
+            u[:] = -x[:K] @ Kx.T + ff
+        else:
+            Cm = _check_estimator(problem, plant, estimator)
+            C, L = estimator.C, estimator.L
+            p = C.shape[0]
+            rng = np.random.default_rng(seed)
+            use_w = noise and estimator.W is not None
+            use_v = noise and estimator.V is not None
+            w = rng.multivariate_normal(np.zeros(n), estimator.W, size=K) if use_w else np.zeros((K, n))
+            vn = rng.multivariate_normal(np.zeros(p), estimator.V, size=K + 1) if use_v else np.zeros((K + 1, p))
+            xhat = np.empty((K + 1, n))
+            y = np.empty((K + 1, p))
+            xbar = np.zeros(n) if xhat0 is None else v.as_array("xhat0", xhat0, ndim=1)
+            if xbar.shape != (n,):
+                raise ShapeError(f"xhat0: expected shape ({n},), found {xbar.shape}")
+            for k in range(K + 1):
+                y[k] = Cm @ x[k] + vn[k]
+                xhat[k] = xbar + L @ (y[k] - C @ xbar)
+                if k == K:
+                    break
+                u[k] = -Kx @ xhat[k] + ff[k]
+                x[k + 1] = Ap @ x[k] + Bp @ u[k] + w[k]
+                xbar = A @ xhat[k] + B @ u[k]
+        y_r = x @ plant.Cr.T
+    _check_finite(K, x=x, u=u, xhat=xhat)
     return Trajectory(x=x, u=u, y_r=y_r, e=y_r - ref, reference=ref, law=law, dt=problem.dt,
-                      held_samples=held, xhat=xhat, y=y)
+                      held_samples=held, xhat=xhat, y=y, plant_mismatch=plant is not problem)
