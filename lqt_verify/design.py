@@ -43,7 +43,11 @@ __all__ = [
     "Tracker",
     "Certificates",
     "solve_dare",
+    "solve_dare_certified",
+    "DARESolution",
     "dare_residual",
+    "dare_residual_tolerance",
+    "stein_condition",
     "state_feedback_gain",
     "state_feedback_gain_paper_form",
     "reference_gain",
@@ -58,6 +62,56 @@ __all__ = [
 ]
 
 
+def _gain_factor(B, R, P, *, what: str = "R + BᵀPB"):
+    """QR factor of the stacked square root ``W = [R^½; P^½ B]`` of G = R + BᵀPB = WᵀW.
+
+    Returns ``(W, Ph, Rw, cond_W)`` with ``P = PhᵀPh``, ``W = Qw Rw`` and ``cond_W = cond(Rw) = √cond(G)``.
+    Forming G and factoring it loses every digit below eps·‖G‖; the stacked form keeps them (e.g. two
+    identical inputs with R = 1e-14·I and BᵀPB ≈ 1e4: cond(G) = 2e18 is singular in floating point,
+    cond(W) = 1.4e9 is not).
+
+    Raises
+    ------
+    DAREError
+        R is not positive definite (its Cholesky factor fails) or W is singular to working precision
+        (cond W > 1/(100·eps)): the gain solve of (9) cannot be done.
+    """
+    m = B.shape[1]
+    try:
+        Lr = sla.cholesky(0.5 * (R + R.T), lower=False)  # R = LrᵀLr
+    except (np.linalg.LinAlgError, ValueError):
+        raise DAREError(f"{what} of (9): R is not positive definite (Cholesky failed), the gain solve is "
+                        "undefined") from None
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    Ph = (V * np.sqrt(np.clip(w, 0.0, None))).T  # PhᵀPh = P (up to the clipped round-off negatives)
+    W = np.vstack([Lr, Ph @ B])
+    Rw = np.linalg.qr(W, mode="r")[:m, :m]
+    sv = np.linalg.svd(Rw, compute_uv=False)
+    cond_W = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    if not np.isfinite(cond_W) or cond_W * tol.EPS > 1e-2:
+        raise DAREError(f"{what} of (9): expected a gain matrix that can be solved with, found it singular to "
+                        f"working precision (condition number of its square root [R^½; P^½B] {cond_W:.3g}, "
+                        f"of G itself ≈ {cond_W ** 2:.3g})")
+    return W, Ph, Rw, cond_W
+
+
+def _solve_gain(A, B, R, P, rhs=None):
+    """:math:`K = (R + B^T P B)^{-1} B^T P A` (``rhs=None``) or :math:`(R + B^T P B)^{-1}\\,\\mathrm{rhs}`.
+
+    K_x is the least-squares solution of ``[R^½; P^½B] K = [0; P^½A]`` (QR, accuracy ∝ cond(W) = √cond(G));
+    another right-hand side uses the two triangular solves with the R factor of W (G = RwᵀRw).
+    Returns ``(K, cond_W)``; raises :class:`DAREError` as :func:`_gain_factor`.
+    """
+    W, Ph, Rw, cond_W = _gain_factor(B, R, P)
+    m = B.shape[1]
+    if rhs is None:
+        target = np.vstack([np.zeros((m, A.shape[1])), Ph @ A])
+        K = np.linalg.lstsq(W, target, rcond=None)[0]
+    else:
+        K = sla.solve_triangular(Rw, sla.solve_triangular(Rw, rhs, trans="T"))
+    return K, cond_W
+
+
 def dare_residual(A, B, Q, R, P) -> float:
     """Relative residual of the DARE (9).
 
@@ -65,11 +119,270 @@ def dare_residual(A, B, Q, R, P) -> float:
 
         \\rho = \\frac{\\| Q + A^T P A - A^T P B (R + B^T P B)^{-1} B^T P A - P \\|_F}
                      {\\|Q\\|_F + \\|A^T P A\\|_F + \\|P\\|_F}
+
+    The term :math:`(R + B^T P B)^{-1} B^T P A = K_x` is computed by :func:`_solve_gain` (the stacked
+    square-root form), so a G that is singular in floating point does not stop the evaluation.
     """
-    G = R + B.T @ P @ B
-    res = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A) - P
+    A, B, Q, R, P = (np.asarray(M, dtype=float) for M in (A, B, Q, R, P))
+    K, _ = _solve_gain(A, B, R, P)
+    res = Q + A.T @ P @ A - (B.T @ P @ A).T @ K - P
     den = np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P)
     return float(np.linalg.norm(res) / max(den, np.finfo(float).tiny))
+
+
+@dataclass(frozen=True, eq=False)
+class DARESolution:
+    """The certified stabilizing solution of (9) and how it was obtained (see :func:`solve_dare_certified`)."""
+
+    P: np.ndarray
+    solver: str
+    """``"scipy"`` (:func:`scipy.linalg.solve_discrete_are`) or ``"slycot"`` (SLICOT SB02OD)"""
+    refinement_steps: int
+    """Newton (Kleinman–Hewer) steps applied to the solver's P"""
+    residual: float
+    """relative residual of (9) (:func:`dare_residual`) of the returned P"""
+    residual_tol: float
+    """the accepted bound on ``residual`` (:func:`dare_residual_tolerance`)"""
+    residual_unrefined: float
+    """relative residual of the solver's own P, before refinement"""
+    spectral_radius: float
+    """ρ(A − B K_x)"""
+    cond_gain: float
+    """condition number of [R^½; P^½B], the square root of G = R + BᵀPB (√cond G)"""
+    stein_condition: float
+    """‖L⁻¹‖₂ of the linearized DARE L(X) = φᵀXφ − X: the forward error of P is ≲ this × the absolute residual"""
+    cross_check: float
+    """‖P − P_other‖_F/‖P‖_F against the other solver's (unrefined) solution; NaN when it failed"""
+    cross_check_tol: float
+    """bound on ``cross_check`` from the residuals: CROSS_CHECK_SAFETY·κ·(‖res‖ + ‖res_other‖ + 2·floor)/‖P‖"""
+    other_solver_error: str | None = None
+    """why the other solver gave no usable P (None when it did)"""
+
+    @property
+    def cross_check_ok(self) -> bool:
+        """True when the two solvers agree within ``cross_check_tol`` (False when the other one failed)."""
+        return bool(np.isfinite(self.cross_check) and self.cross_check <= self.cross_check_tol)
+
+
+def _residual_matrix(A, B, Q, R, P):
+    """(Res, K, φ, cond_W, floor): the DARE residual matrix of (9) at P, its gain and evaluation error floor.
+
+    ``floor`` is the absolute rounding error of evaluating Res, n·eps·(‖Q‖ + ‖AᵀPA‖ + ‖AᵀPB‖·‖K‖ + ‖P‖)·cond(W)
+    (Frobenius norms; the cond(W) factor is the accuracy of the gain solve).
+    """
+    K, cond_W = _solve_gain(A, B, R, P)
+    BPA = B.T @ P @ A
+    APA = A.T @ P @ A
+    Res = Q + APA - BPA.T @ K - P
+    Res = 0.5 * (Res + Res.T)
+    n = A.shape[0]
+    terms = np.linalg.norm(Q) + np.linalg.norm(APA) + np.linalg.norm(BPA) * np.linalg.norm(K) + np.linalg.norm(P)
+    floor = (n + B.shape[1]) * tol.EPS * terms * cond_W
+    return Res, K, A - B @ K, cond_W, float(floor)
+
+
+def dare_residual_tolerance(A, B, Q, R, P) -> float:
+    """Accepted relative DARE residual for P: its evaluation-error floor times a safety factor.
+
+    .. math::
+
+        \\tau = \\min\\Big(\\text{DARE\\_RESIDUAL\\_RTOL},\\;
+            \\text{DARE\\_RESIDUAL\\_SAFETY}\\,(n + m)\\,\\varepsilon\\,\\kappa_W\\,
+            \\frac{\\|Q\\| + \\|A^TPA\\| + \\|A^TPB\\|\\,\\|K_x\\| + \\|P\\|}{\\|Q\\| + \\|A^TPA\\| + \\|P\\|}\\Big)
+
+    where :math:`\\kappa_W = \\operatorname{cond}[R^{1/2}; P^{1/2}B] = \\sqrt{\\operatorname{cond}(R + B^TPB)}`.
+    After Newton refinement the residual is at the level of its own rounding error; a residual above
+    τ means the solve (or the refinement) did not converge. τ never exceeds the former fixed bound
+    DARE_RESIDUAL_RTOL (1e-9): above it a residual certifies nothing about P.
+    """
+    A, B, Q, R, P = (np.asarray(M, dtype=float) for M in (A, B, Q, R, P))
+    _, _, _, _, floor = _residual_matrix(A, B, Q, R, P)
+    den = np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P)
+    return float(min(tol.DARE_RESIDUAL_RTOL, tol.DARE_RESIDUAL_SAFETY * floor / max(den, np.finfo(float).tiny)))
+
+
+def stein_condition(phi) -> float:
+    """‖L⁻¹‖₂ of L(X) = φᵀXφ − X (the Fréchet derivative of the DARE residual at the stabilizing P).
+
+    Exact (smallest singular value of φᵀ⊗φᵀ − I) for n ≤ 12; for larger n a lower estimate from three
+    Stein solves with random symmetric right-hand sides, times 10. Infinite when ρ(φ) ≥ 1.
+    """
+    phi = np.asarray(phi, dtype=float)
+    n = phi.shape[0]
+    if n <= 12:
+        L = np.kron(phi.T, phi.T) - np.eye(n * n)
+        s = np.linalg.svd(L, compute_uv=False)
+        return float(1.0 / s[-1]) if s[-1] > 0 else float("inf")
+    rng = np.random.default_rng(0)
+    est = 0.0
+    for _ in range(3):
+        E = rng.standard_normal((n, n))
+        E = E + E.T
+        X = sla.solve_discrete_lyapunov(phi.T, E)
+        est = max(est, float(np.linalg.norm(X) / np.linalg.norm(E)))
+    return 10.0 * est
+
+
+def _spectral_radius(M) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(M)))) if M.size else 0.0
+
+
+def _newton_refine(A, B, Q, R, P, *, max_steps: int):
+    """Newton (Kleinman–Hewer) refinement of a DARE solution, in defect-correction form.
+
+    With :math:`K = (R + B^TPB)^{-1}B^TPA`, :math:`\\varphi = A - BK` and the residual
+    :math:`\\mathcal R(P)` of (9), one step solves the Stein equation
+    :math:`\\varphi^T X \\varphi - X + \\mathcal R(P) = 0` and sets :math:`P \\leftarrow P + X`; this is
+    Hewer's iteration P⁺ = φᵀP⁺φ + Q + KᵀRK written for the correction (Hewer, IEEE TAC 16, 1971),
+    quadratically convergent from a stabilizing P. Steps are taken while the residual norm decreases
+    and is above the evaluation floor. Returns ``(P, steps)``.
+    """
+    Res, K, phi, _, floor = _residual_matrix(A, B, Q, R, P)
+    best = float(np.linalg.norm(Res))
+    steps = 0
+    for _ in range(max_steps):
+        if best <= floor or _spectral_radius(phi) >= 1.0:
+            break
+        try:
+            X = sla.solve_discrete_lyapunov(phi.T, Res)
+        except (np.linalg.LinAlgError, ValueError):
+            break
+        if not np.all(np.isfinite(X)):
+            break
+        Pn = P + 0.5 * (X + X.T)
+        try:
+            Rn, Kn, phin, _, floorn = _residual_matrix(A, B, Q, R, Pn)
+        except DAREError:
+            break
+        rn = float(np.linalg.norm(Rn))
+        if not rn < best:
+            break
+        P, Res, K, phi, floor, best = Pn, Rn, Kn, phin, floorn, rn
+        steps += 1
+    return P, steps
+
+
+def _scipy_dare(A, B, Q, R):
+    return sla.solve_discrete_are(A, B, Q, R)
+
+
+def _slycot_dare(A, B, Q, R):
+    """SLICOT SB02OD (deflating subspace of the symplectic pencil, ordered generalized Schur form).
+
+    Called through slycot, the Fortran binding python-control uses: :func:`control.dare` with
+    ``method="slycot"`` calls the descriptor variant SG02AD and then forms the gain with
+    ``numpy.linalg.solve(BᵀXB + R, …)``, which raises numpy's LinAlgError when G is singular in floating
+    point; the gain is formed here instead (:func:`_solve_gain`).
+    """
+    from slycot import sb02od
+
+    n, m = B.shape
+    X, *_ = sb02od(n, m, np.array(A, order="F"), np.array(B, order="F"), np.array(Q, order="F"),
+                   np.array(R, order="F"), "D")
+    return np.asarray(X, dtype=float)
+
+
+_SOLVERS = {"scipy": _scipy_dare, "slycot": _slycot_dare}
+
+
+def _try_solver(name, A, B, Q, R):
+    """(P, error message): the solver's P symmetrized, or None with the reason it is unusable."""
+    try:
+        with np.errstate(all="ignore"):
+            P = _SOLVERS[name](A, B, Q, R)
+    except ImportError as exc:
+        return None, f"{name} not available ({exc})"
+    except Exception as exc:  # noqa: BLE001 — a solver boundary: every failure becomes a typed DAREError below
+        return None, f"{name} failed: {type(exc).__name__}: {exc}"
+    P = np.asarray(P, dtype=float)
+    if P.shape != A.shape or not np.all(np.isfinite(P)):
+        return None, f"{name} returned a non-finite or misshaped P"
+    return 0.5 * (P + P.T), None
+
+
+def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESolution:
+    """Stabilizing solution of the DARE (9) from two independent solvers, refined and certified.
+
+    .. math::
+
+        P = Q + A^T P A - A^T P B [B^T P B + R]^{-1} B^T P A
+
+    1. :func:`scipy.linalg.solve_discrete_are` (QZ of the extended symplectic pencil) and SLICOT
+       SB02OD through slycot (:func:`_slycot_dare`) are both run.
+    2. The first usable one (scipy, else slycot) is refined by Newton (Kleinman–Hewer) steps
+       (:func:`_newton_refine`).
+    3. It is accepted when its relative residual is at most :func:`dare_residual_tolerance` (a
+       tolerance scaled by cond(R + BᵀPB), not one fixed number) and ρ(A − B K_x) ≤ 1 − STABILITY_MARGIN;
+       otherwise the other solver's P is refined and judged the same way.
+    4. The accepted P is cross-checked against the other solver's unrefined P:
+       ‖ΔP‖ ≲ κ·(‖res‖ + ‖res_other‖) with κ = :func:`stein_condition` (first-order perturbation of (9)).
+
+    The solution exists and is unique when (A, B) is stabilizable and :math:`(Q^{1/2}, A)` has no
+    unobservable mode on the unit circle (Section III).
+
+    Raises
+    ------
+    DAREError
+        Neither solver gave a P with an acceptable residual (or the gain solve is singular).
+    NotStabilizingError
+        A solver's P has an acceptable residual but does not stabilize A − B K_x, and no other does.
+
+    References
+    ----------
+    G. A. Hewer, "An iterative technique for the computation of the steady state gains for the discrete
+    optimal regulator", IEEE Trans. Automatic Control 16(4), 1971. SLICOT SB02OD documentation.
+    """
+    A, B, Q, R = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
+    raw = {name: _try_solver(name, A, B, Q, R) for name in ("scipy", "slycot")}
+    failures: list[str] = []
+    not_stabilizing: list[str] = []
+    for name in ("scipy", "slycot"):
+        P0, err = raw[name]
+        if P0 is None:
+            failures.append(err)
+            continue
+        try:
+            res0 = dare_residual(A, B, Q, R, P0)
+            P, steps = _newton_refine(A, B, Q, R, P0, max_steps=max_refinement_steps)
+            res = dare_residual(A, B, Q, R, P)
+            tau = dare_residual_tolerance(A, B, Q, R, P)
+            K, cond_W = _solve_gain(A, B, R, P)
+        except DAREError as exc:
+            failures.append(f"{name}: {exc}")
+            continue
+        if not res <= tau:
+            failures.append(f"{name}: relative residual {res:.3g} after {steps} Newton step(s) (unrefined "
+                            f"{res0:.3g}) exceeds the tolerance {tau:.3g}")
+            continue
+        phi = A - B @ K
+        rho = _spectral_radius(phi)
+        if rho >= 1 - tol.STABILITY_MARGIN:
+            not_stabilizing.append(f"{name}: spectral radius {rho:.12g} >= 1 − {tol.STABILITY_MARGIN:g}")
+            continue
+        kappa = stein_condition(phi)
+        other = "slycot" if name == "scipy" else "scipy"
+        P1, err1 = raw[other]
+        cross, cross_tol = float("nan"), float("nan")
+        if P1 is not None:
+            try:
+                R0, _, _, _, floor0 = _residual_matrix(A, B, Q, R, P)
+                R1, _, _, _, floor1 = _residual_matrix(A, B, Q, R, P1)
+                nP = max(float(np.linalg.norm(P)), np.finfo(float).tiny)
+                cross = float(np.linalg.norm(P - P1) / nP)
+                cross_tol = float(tol.CROSS_CHECK_SAFETY * kappa * (np.linalg.norm(R0) + np.linalg.norm(R1)
+                                                                     + floor0 + floor1) / nP)
+            except DAREError as exc:
+                err1 = f"{other}: {exc}"
+        P.setflags(write=False)
+        return DARESolution(P=P, solver=name, refinement_steps=steps, residual=res, residual_tol=tau,
+                            residual_unrefined=res0, spectral_radius=rho, cond_gain=cond_W,
+                            stein_condition=kappa, cross_check=cross, cross_check_tol=cross_tol,
+                            other_solver_error=err1)
+    if not_stabilizing:
+        raise NotStabilizingError(
+            "DARE (9): P does not stabilize A − B·Kx (a closed-loop eigenvalue on or outside the unit circle): "
+            + "; ".join(not_stabilizing + failures))
+    raise DAREError("DARE (9): no solver gave an acceptable stabilizing solution: " + "; ".join(failures))
 
 
 def solve_dare(A, B, Q, R) -> np.ndarray:
@@ -82,13 +395,14 @@ def solve_dare(A, B, Q, R) -> np.ndarray:
     The solution exists and is unique when (A, B) is stabilizable and :math:`(Q^{1/2}, A)` has no
     unobservable mode on the unit circle (Section III). :func:`scipy.linalg.solve_discrete_are`
     may return a non-stabilizing P without complaint when that condition fails, so the result is
-    certified here: the relative residual must be below
-    :data:`~lqt_verify.tolerances.DARE_RESIDUAL_RTOL` and :math:`\\rho(A - B K_x) < 1`.
+    certified: see :func:`solve_dare_certified` (two solvers, Newton refinement, a residual
+    tolerance scaled by the conditioning, :math:`\\rho(A - B K_x) < 1`), which also returns the
+    provenance of P.
 
     Raises
     ------
     DAREError
-        The solver failed or its residual is too large.
+        The solvers failed or their residuals are too large.
     NotStabilizingError
         The returned P does not stabilize :math:`A - B K_x`.
 
@@ -100,24 +414,7 @@ def solve_dare(A, B, Q, R) -> np.ndarray:
     >>> dare_residual(A, B, np.eye(2), np.eye(1), P) < 1e-12
     True
     """
-    A, B, Q, R = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
-    try:
-        P = sla.solve_discrete_are(A, B, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DAREError(f"DARE (9): scipy.linalg.solve_discrete_are failed: {exc}") from None
-    if not np.all(np.isfinite(P)):
-        raise DAREError("DARE (9): solver returned non-finite entries in P")
-    P = 0.5 * (P + P.T)
-    res = dare_residual(A, B, Q, R, P)
-    if res > tol.DARE_RESIDUAL_RTOL:
-        raise DAREError(f"DARE (9): relative residual {res:.3g} exceeds {tol.DARE_RESIDUAL_RTOL:.1g}")
-    K = state_feedback_gain(A, B, R, P)
-    rho = float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
-    if rho >= 1 - tol.STABILITY_MARGIN:
-        raise NotStabilizingError(
-            f"DARE (9): P does not stabilize A − B·Kx: spectral radius {rho:.12g} >= 1 − {tol.STABILITY_MARGIN:g} "
-            "(a closed-loop eigenvalue on or outside the unit circle)")
-    return P
+    return solve_dare_certified(A, B, Q, R).P
 
 
 def state_feedback_gain(A, B, R, P) -> np.ndarray:
@@ -127,9 +424,17 @@ def state_feedback_gain(A, B, R, P) -> np.ndarray:
 
         K_x = (R + B^T P B)^{-1} B^T P A
             \\;=\\; R^{-1} B^T P [I + B R^{-1} B^T P]^{-1} A \\quad\\text{(paper's form)}
+
+    Computed as the least-squares solution of :math:`[R^{1/2}; P^{1/2}B] K_x = [0; P^{1/2}A]`
+    (:func:`_solve_gain`), whose accuracy depends on √cond(R + BᵀPB), not on cond(R + BᵀPB).
+
+    Raises
+    ------
+    DAREError
+        R + BᵀPB is singular to working precision even in square-root form.
     """
-    G = R + B.T @ P @ B
-    return sla.solve(G, B.T @ P @ A, assume_a="pos")
+    A, B, R, P = (np.asarray(M, dtype=float) for M in (A, B, R, P))
+    return _solve_gain(A, B, R, P)[0]
 
 
 def state_feedback_gain_paper_form(A, B, R, P) -> np.ndarray:
@@ -149,8 +454,7 @@ def reference_gain(problem: TrackingProblem, P) -> np.ndarray:
     (9) prints :math:`C` where the tracked-output matrix :math:`C_r` is meant (see ERRATA).
     """
     B, R = problem.B, problem.R
-    G = R + B.T @ P @ B
-    return sla.solve(G, B.T @ problem.Q @ problem.Cr_pinv, assume_a="pos")
+    return _solve_gain(problem.A, B, R, np.asarray(P, dtype=float), rhs=B.T @ problem.Q @ problem.Cr_pinv)[0]
 
 
 def reference_gain_paper_form(problem: TrackingProblem, P) -> np.ndarray:
@@ -282,6 +586,22 @@ class Certificates:
     """φ_c(1) = det(I − A + B Kx) of (12)"""
     FM_minus_I: float
     """‖F M − I‖₂ (zero when r ≤ m)"""
+    dare_solver: str = ""
+    """which solver produced P: ``"scipy"`` or ``"slycot"`` (SLICOT SB02OD), see :class:`DARESolution`"""
+    dare_refinement_steps: int = 0
+    """Newton (Kleinman–Hewer) steps applied to the solver's P"""
+    dare_residual_tol: float = float("nan")
+    """the residual tolerance applied (:func:`dare_residual_tolerance`, scaled by cond(R + BᵀPB))"""
+    dare_residual_unrefined: float = float("nan")
+    """relative residual of the solver's P before refinement"""
+    dare_cross_check: float = float("nan")
+    """‖P − P_other‖_F/‖P‖_F against the other solver (NaN when it failed)"""
+    dare_cross_check_tol: float = float("nan")
+    """first-order forward-error bound on ``dare_cross_check`` (:class:`DARESolution`)"""
+    dare_stein_condition: float = float("nan")
+    """‖L⁻¹‖₂ of L(X) = φᵀXφ − X (:func:`stein_condition`)"""
+    cond_gain: float = float("nan")
+    """cond[R^½; P^½B] = √cond(R + BᵀPB), the conditioning of the gain solve of (9)"""
 
     def as_dict(self) -> dict:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
@@ -360,6 +680,8 @@ class Regulator:
     F_scale: float
     """‖C_r‖₂·‖(I − φ)^-1 B‖₂: the size F would have without cancellation (reference of the rank test)"""
     steady_state_error: Exception | None = None
+    dare: "DARESolution | None" = None
+    """provenance and certificates of P (:func:`solve_dare_certified`)"""
 
     def rank_F(self) -> tuple[int, np.ndarray, float]:
         """(rank, singular values, threshold) of F, with the test :func:`design` uses."""
@@ -383,7 +705,8 @@ def regulator(problem: TrackingProblem) -> Regulator:
         ``Regulator.steady_state_error`` (``F`` is then None).
     """
     A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
-    P = solve_dare(A, B, Q, R)
+    sol = solve_dare_certified(A, B, Q, R)
+    P = np.array(sol.P)
     Kx = state_feedback_gain(A, B, R, P)
     KQ = reference_gain(problem, P)
     phi = A - B @ Kx
@@ -394,7 +717,7 @@ def regulator(problem: TrackingProblem) -> Regulator:
         I_minus_phi = _closed_loop_at_one(problem, Kx)
     except SingularSteadyStateError as exc:
         return Regulator(problem=problem, P=P, Kx=Kx, KQ=KQ, phi=phi, spectral_radius=rho, I_minus_phi=None,
-                         F=None, F_scale=float("nan"), steady_state_error=exc)
+                         F=None, F_scale=float("nan"), steady_state_error=exc, dare=sol)
     X = np.linalg.solve(I_minus_phi, B)
     F = problem.Cr @ X
     # the norm F would have without cancellation: an invariant zero at z = 1 makes F ≈ 0 relative to it
@@ -402,7 +725,7 @@ def regulator(problem: TrackingProblem) -> Regulator:
     for arr in (I_minus_phi, F):
         arr.setflags(write=False)
     return Regulator(problem=problem, P=P, Kx=Kx, KQ=KQ, phi=phi, spectral_radius=rho, I_minus_phi=I_minus_phi,
-                     F=F, F_scale=F_scale)
+                     F=F, F_scale=F_scale, dare=sol)
 
 
 def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None) -> Tracker:
@@ -467,6 +790,11 @@ def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None
         cond_I_minus_phi_equilibrated=equilibrated_condition(I_minus_phi),
         det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
         FM_minus_I=float(np.linalg.norm(FM - np.eye(problem.r), 2)),
+        **({} if reg.dare is None else dict(
+            dare_solver=reg.dare.solver, dare_refinement_steps=reg.dare.refinement_steps,
+            dare_residual_tol=reg.dare.residual_tol, dare_residual_unrefined=reg.dare.residual_unrefined,
+            dare_cross_check=reg.dare.cross_check, dare_cross_check_tol=reg.dare.cross_check_tol,
+            dare_stein_condition=reg.dare.stein_condition, cond_gain=reg.dare.cond_gain)),
     )
     for arr in (KS, M):
         arr.setflags(write=False)

@@ -41,34 +41,111 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def pbh_uncontrollable_modes(A: np.ndarray, B: np.ndarray) -> list[tuple[complex, float]]:
-    """Eigenvalues λ of A for which ``[λI − A, B]`` loses rank (PBH test).
-
-    Returns ``(λ, σ_min / scale)`` for each eigenvalue whose relative smallest singular value
-    is below :data:`~lqt_verify.tolerances.PBH_RTOL`.
-    """
+def _balance_compound(A, cols, rows, matrix_balance) -> np.ndarray:
     n = A.shape[0]
-    sc = tol.scale(A, B)
-    out = []
-    for lam in np.linalg.eigvals(A):
-        M = np.hstack([lam * np.eye(n) - A, B.astype(complex)])
-        smin = float(np.linalg.svd(M, compute_uv=False)[-1]) if M.shape[0] <= M.shape[1] else 0.0
-        if smin <= tol.PBH_RTOL * sc:
-            out.append((complex(lam), smin / sc))
+    k = max(cols.shape[1], rows.shape[0])
+    if k == 0:
+        _, (s, _) = matrix_balance(A, permute=False, separate=True)
+        return np.asarray(s[:n], dtype=float)
+    Z = np.zeros((n + k, n + k))
+    Z[:n, :n] = A
+    Z[:n, n:n + cols.shape[1]] = cols
+    Z[n:n + rows.shape[0], :n] = rows
+    _, (s, _) = matrix_balance(Z, permute=False, separate=True)
+    return np.asarray(s[:n], dtype=float)
+
+
+def system_balance(A: np.ndarray, inputs=(), outputs=()) -> np.ndarray:
+    """Diagonal state scaling d (powers of 2) that balances the compound system matrix.
+
+    ``inputs`` are (n, ·) matrices (B), ``outputs`` are (·, n) matrices (C_r, a factor of Q, C). The
+    balanced system is ``A_b = A·d/dᵀ`` (entry (i, j) times d_j/d_i), ``B_b = B/d``, ``C_b = C·d``.
+
+    The compound is :math:`Z = \\begin{bmatrix} A & B_1 \\cdots \\\\ C_1 \\cdots & 0 \\end{bmatrix}`,
+    with every input matrix (n rows) as extra columns and every output matrix (n columns) as extra
+    rows, padded square; :func:`scipy.linalg.matrix_balance` (LAPACK ``xGEBAL``, no permutation)
+    equalizes its row and column norms. A diagonal change of state units
+    :math:`x' = S x` maps Z to :math:`\\operatorname{diag}(S, I) Z \\operatorname{diag}(S^{-1}, I)`, and
+    the balanced matrix is (up to the power-of-2 rounding) the same, so every rank test done on
+    :math:`D^{-1} A D`, :math:`D^{-1} B`, :math:`C D` is unit-invariant. Input and output nodes are
+    scaled too: a change of input or output units does not change a rank either.
+
+    This is the idea of SLICOT ``TB01ID`` (balancing the system matrix [[A, B], [C, 0]]), done with
+    LAPACK's balancing; the similarity is exact in floating point (powers of 2). Input i and output i
+    share node n + i of the padded Z, so a change of *input* units is absorbed only approximately (the
+    rank tests normalize the columns of B afterwards); a change of *state* units is a similarity of Z.
+    """
+    from scipy.linalg import matrix_balance
+
+    n = A.shape[0]
+    cols = np.hstack([np.asarray(M, dtype=float) for M in inputs]) if len(inputs) else np.zeros((n, 0))
+    rows = np.vstack([np.asarray(M, dtype=float) for M in outputs]) if len(outputs) else np.zeros((0, n))
+    return _balance_compound(np.asarray(A, dtype=float), cols, rows, matrix_balance)
+
+
+def _normalize_columns(B: np.ndarray, to: float) -> np.ndarray:
+    """Columns scaled to 2-norm ``to`` (zero columns kept): a change of input units, rank-preserving."""
+    norms = np.linalg.norm(B, axis=0)
+    out = B.copy()
+    nz = norms > 0
+    out[:, nz] = B[:, nz] * (to / norms[nz])
     return out
 
 
-def pbh_unobservable_modes(A: np.ndarray, C: np.ndarray) -> list[tuple[complex, float]]:
-    """Eigenvalues λ of A for which ``[λI − A; C]`` loses rank (PBH test, dual of the above)."""
-    return pbh_uncontrollable_modes(A.T, C.T)
+def _structure_scale(A_b: np.ndarray) -> float:
+    """Reference size of λI − A_b in the rank tests: max(‖A_b‖₂, 1) (discrete time: |λ| = 1 is the natural unit)."""
+    return max(float(np.linalg.norm(A_b, 2)), 1.0)
 
 
-def uncontrollable_eigenvalues(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+def _balanced(A, B, state_scale):
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    d = system_balance(A, inputs=(B,)) if state_scale is None else np.asarray(state_scale, dtype=float)
+    A_b = A * d[None, :] / d[:, None]
+    s = _structure_scale(A_b)
+    B_b = _normalize_columns(B / d[:, None], s)
+    return A_b, B_b, s
+
+
+def pbh_uncontrollable_modes(A: np.ndarray, B: np.ndarray, *, state_scale=None) -> list[tuple[complex, float]]:
+    """Eigenvalues λ of A for which ``[λI − A, B]`` loses rank (PBH test), unit- and weight-invariant.
+
+    The test is done on the balanced system (:func:`system_balance`; ``state_scale`` gives the state
+    scaling d, default: balance (A, B) alone) with every column of B scaled to the reference size
+    ``s = max(‖A_b‖₂, 1)``: a diagonal change of state units, of input units or a scaling of B then
+    changes nothing but the power-of-2 rounding of the balancing. It is evaluated at the eigenvalues
+    of A itself. Returns ``(λ, σ_min / s)`` for each eigenvalue whose relative smallest singular value
+    is at most :data:`~lqt_verify.tolerances.PBH_RTOL`.
+    """
+    A_b, B_b, s = _balanced(A, B, state_scale)
+    n = A_b.shape[0]
+    out = []
+    for lam in np.linalg.eigvals(A_b):
+        M = np.hstack([lam * np.eye(n) - A_b, B_b.astype(complex)])
+        smin = float(np.linalg.svd(M, compute_uv=False)[-1]) if M.shape[0] <= M.shape[1] else 0.0
+        if smin <= tol.PBH_RTOL * s:
+            out.append((complex(lam), smin / s))
+    return out
+
+
+def pbh_unobservable_modes(A: np.ndarray, C: np.ndarray, *, state_scale=None) -> list[tuple[complex, float]]:
+    """Eigenvalues λ of A for which ``[λI − A; C]`` loses rank (PBH test, dual of the above).
+
+    ``state_scale`` d is that of the primal system (the dual uses 1/d).
+    """
+    d = None if state_scale is None else 1.0 / np.asarray(state_scale, dtype=float)
+    return pbh_uncontrollable_modes(np.asarray(A).T, np.asarray(C).T, state_scale=d)
+
+
+def uncontrollable_eigenvalues(A: np.ndarray, B: np.ndarray, *, state_scale=None) -> np.ndarray:
     """Eigenvalues of A on the complement of the controllable subspace (controllability staircase).
 
-    The controllable subspace is grown as an orthonormal Krylov basis of span{B, AB, …}; a new
-    direction counts when its singular value exceeds ``PBH_RTOL·(‖A‖ + ‖B‖)``. The eigenvalues of
-    :math:`U_\\perp^T A U_\\perp` are the uncontrollable modes.
+    On the balanced system of :func:`pbh_uncontrollable_modes`, the controllable subspace is grown as
+    an orthonormal Krylov basis V of span{B, AB, …}; a new direction counts when its singular value
+    exceeds ``PBH_RTOL·s``. The eigenvalues μ of :math:`U_\\perp^T A U_\\perp` are uncontrollable modes
+    of a matrix within that threshold of A; each is reported as the eigenvalue of A itself nearest to
+    it, and a μ with no eigenvalue of A within ``EIG_MATCH_RTOL·s`` (which only a numerically
+    meaningless complement can produce) is dropped: the function never names a value A does not have.
 
     This complements :func:`pbh_uncontrollable_modes`: the PBH test evaluates ``[λI − A, B]`` at the
     *computed* eigenvalues, which for a defective (Jordan) uncontrollable mode are off by ~√eps, so
@@ -76,27 +153,36 @@ def uncontrollable_eigenvalues(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """
     from scipy.linalg import null_space
 
-    n = A.shape[0]
-    thresh = tol.PBH_RTOL * tol.scale(A, B)
-    U, s, _ = np.linalg.svd(B, full_matrices=False)
-    V = U[:, s > thresh]
+    A_b, B_b, s = _balanced(A, B, state_scale)
+    n = A_b.shape[0]
+    thresh = tol.PBH_RTOL * s
+    U, sv, _ = np.linalg.svd(B_b, full_matrices=False)
+    V = U[:, sv > thresh]
     new = V
     while 0 < V.shape[1] < n and new.shape[1] > 0:
-        W = A @ new
+        W = A_b @ new
         for _ in range(2):  # re-orthogonalize against the basis found so far
             W = W - V @ (V.T @ W)
-        U, s, _ = np.linalg.svd(W, full_matrices=False)
-        new = U[:, s > thresh]
+        U, sv, _ = np.linalg.svd(W, full_matrices=False)
+        new = U[:, sv > thresh]
         V = np.hstack([V, new])
     if V.shape[1] >= n:
         return np.zeros(0, dtype=complex)
     Uperp = null_space(V.T) if V.shape[1] else np.eye(n)
-    return np.linalg.eigvals(Uperp.T @ A @ Uperp).astype(complex)
+    mu = np.linalg.eigvals(Uperp.T @ A_b @ Uperp)
+    lam = np.linalg.eigvals(A_b)
+    out: list[complex] = []
+    for m_ in mu:
+        j = int(np.argmin(np.abs(lam - m_)))
+        if abs(lam[j] - m_) <= tol.EIG_MATCH_RTOL * s:
+            out.append(complex(lam[j]))
+    return np.array(out, dtype=complex)
 
 
-def unobservable_eigenvalues(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+def unobservable_eigenvalues(A: np.ndarray, C: np.ndarray, *, state_scale=None) -> np.ndarray:
     """Eigenvalues of A on the unobservable subspace of (C, A) (dual of :func:`uncontrollable_eigenvalues`)."""
-    return uncontrollable_eigenvalues(A.T, C.T)
+    d = None if state_scale is None else 1.0 / np.asarray(state_scale, dtype=float)
+    return uncontrollable_eigenvalues(np.asarray(A).T, np.asarray(C).T, state_scale=d)
 
 
 def _merge_modes(pbh: list[complex], staircase: np.ndarray, keep) -> list[complex]:
@@ -110,6 +196,25 @@ def _merge_modes(pbh: list[complex], staircase: np.ndarray, keep) -> list[comple
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     w, V = np.linalg.eigh(M)
     return (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
+
+
+def _factor_psd(M: np.ndarray) -> np.ndarray:
+    """L with Lᵀ L = M (rows: √w_i v_iᵀ for the eigenvalues w_i > PSD_RTOL·max w)."""
+    w, V = np.linalg.eigh(0.5 * (M + M.T))
+    top = float(np.max(np.abs(w))) if w.size else 0.0
+    keep = w > tol.PSD_RTOL * top if top > 0 else np.zeros(w.shape, dtype=bool)
+    return (V[:, keep] * np.sqrt(w[keep])).T
+
+
+def cost_output_factor(Cr, Cbar, Q1, Q2) -> list[np.ndarray]:
+    """The blocks of a factor F of Q = C̄ᵀQ1C̄ + C_rᵀQ2C_r (after (5)): ``[L2 C_r, L1 C̄]`` with LᵢᵀLᵢ = Qᵢ.
+
+    FᵀF = Q, and under a change of state units x' = S x with C_r' = C_r S⁻¹ the block L2 C_r becomes
+    L2 C_r S⁻¹ (a symmetric square root of Q would be mixed by an orthogonal factor). Empty blocks
+    (a zero Q1) are left out. Used for the test of (Q^½, A) of Section III, one normalization per block.
+    """
+    blocks = [_factor_psd(Q2) @ Cr, _factor_psd(Q1) @ Cbar]
+    return [b for b in blocks if b.shape[0] and np.linalg.norm(b) > 0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,26 +311,31 @@ class TrackingProblem:
         Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
         Q = 0.5 * (Q + Q.T)
 
-        # PBH at the computed eigenvalues, plus the staircase for defective modes PBH can miss
+        # Structure tests of Section II/III on the balanced system (unit- and weight-invariant, see
+        # system_balance): PBH at the eigenvalues of A, plus the staircase for defective modes PBH can miss.
+        Fq = cost_output_factor(Cr, Cbar, Q1, Q2)
+        d = system_balance(A, inputs=(B,), outputs=[Cr, *Fq] + ([] if C is None else [C]))
         outside = lambda lam: abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL  # noqa: E731
         on_circle = lambda lam: abs(abs(lam) - 1) <= tol.UNIT_CIRCLE_ATOL  # noqa: E731
-        bad = _merge_modes([lam for lam, _ in pbh_uncontrollable_modes(A, B)], uncontrollable_eigenvalues(A, B),
-                           outside)
+        bad = _merge_modes([lam for lam, _ in pbh_uncontrollable_modes(A, B, state_scale=d)],
+                           uncontrollable_eigenvalues(A, B, state_scale=d), outside)
         if bad:
             raise NotStabilizableError(
                 "(A, B): expected stabilizable, found uncontrollable mode(s) with |λ| >= 1 (PBH test): "
                 + ", ".join(f"{complex(l):.6g}" for l in bad))
-        Qh = _sqrt_psd(Q)
-        bad = _merge_modes([lam for lam, _ in pbh_unobservable_modes(A, Qh)], unobservable_eigenvalues(A, Qh),
-                           on_circle)
+        # the rows of the factor of Q are normalized in the test (a scaling of Q1, Q2 or of the cost changes
+        # no rank), so the weight scale drops out
+        Fn = np.vstack(Fq) if Fq else np.zeros((0, n))
+        bad = _merge_modes([lam for lam, _ in pbh_unobservable_modes(A, Fn, state_scale=d)],
+                           unobservable_eigenvalues(A, Fn, state_scale=d), on_circle)
         if bad:
             raise UnitCircleUnobservableError(
                 "(Q^½, A): expected no unobservable mode on the unit circle (Section III), found "
                 + ", ".join(f"{complex(l):.6g}" for l in bad)
                 + "; Q = C̄ᵀQ1C̄ + CrᵀQ2Cr does not see it, so the DARE has no stabilizing solution")
         if C is not None:
-            bad = _merge_modes([lam for lam, _ in pbh_unobservable_modes(A, C)], unobservable_eigenvalues(A, C),
-                               outside)
+            bad = _merge_modes([lam for lam, _ in pbh_unobservable_modes(A, C, state_scale=d)],
+                               unobservable_eigenvalues(A, C, state_scale=d), outside)
             if bad:
                 raise NotDetectableError(
                     "(C, A): expected detectable, found unobservable mode(s) with |λ| >= 1 (PBH test): "

@@ -22,12 +22,26 @@ RANK_RTOL = 1e-10
 UNIT_CIRCLE_ATOL = 1e-8
 #: PBH rank test: σ_min([λI − A, B]) <= PBH_RTOL·‖[A, B]‖ means rank deficient
 PBH_RTOL = 1e-9
+#: a staircase eigenvalue μ (controllability/observability complement) is reported as the eigenvalue λ of A nearest
+#: to it when |μ − λ| <= EIG_MATCH_RTOL·max(‖A_b‖, 1) (balanced A); a defective eigenvalue of a Jordan block of size
+#: k moves by ~δ^(1/k) under a perturbation δ = PBH_RTOL, so 1e-3 covers k <= 3; a μ farther from every
+#: eigenvalue of A comes from a numerically meaningless complement and is dropped
+EIG_MATCH_RTOL = 1e-3
 #: a condition number above this is treated as singular ("near-singular matrix is an error")
 MAX_CONDITION = 1e12
 
 # --- certificates of the design ------------------------------------------------------
-#: relative DARE residual ‖res‖_F / (‖Q‖ + ‖AᵀPA‖ + ‖P‖) accepted as solved
+#: upper bound of the accepted relative DARE residual ‖res‖_F / (‖Q‖ + ‖AᵀPA‖ + ‖P‖); the tolerance actually
+#: applied to a design is its conditioned floor (design.dare_residual_tolerance, Certificates.dare_residual_tol)
 DARE_RESIDUAL_RTOL = 1e-9
+#: safety factor on the rounding-error floor of the DARE residual, (n + m)·eps·cond[R^½; P^½B]·(‖Q‖ + ‖AᵀPA‖ +
+#: ‖AᵀPB‖‖Kx‖ + ‖P‖)/(‖Q‖ + ‖AᵀPA‖ + ‖P‖): a Newton-refined P is accepted when its relative residual is at most
+#: this many times the floor (and at most DARE_RESIDUAL_RTOL); see design.dare_residual_tolerance
+DARE_RESIDUAL_SAFETY = 1e3
+#: safety factor of the two-solver cross-check ‖P − P_other‖ <= CROSS_CHECK_SAFETY·κ_Stein·(‖res‖ + ‖res_other‖ +
+#: floors): the first-order forward-error bound of the DARE, which κ_Stein = ‖(φᵀ⊗φᵀ − I)⁻¹‖₂ makes sharp up to
+#: the neglected second-order term
+CROSS_CHECK_SAFETY = 10.0
 #: closed loop counted as stable when ρ(A − B Kx) <= 1 − STABILITY_MARGIN
 STABILITY_MARGIN = 1e-9
 #: ‖F M − I‖ relative tolerance for zero steady-state error
@@ -130,3 +144,8 @@ LAW_COINCIDENCE_RTOL = 1e-9
 #: stopping criterion of the independent Riccati value iteration (relative change of P per iteration); near the
 #: fixed point the map contracts by ≈ ρ(φ)², so the distance to P is ≤ stop/(1 − ρ²)
 VALUE_ITERATION_STOP = 1e-13
+#: finite_horizon (7): P_k counts as converged to the DARE solution P ("at round-off", ≈ 45 eps) when the
+#: Newton (Kleinman–Hewer) correction Δ of P_k (‖P_k + Δ − P‖ = O(‖Δ‖²)) has ‖Δ‖_F <= this · ‖P_k‖_F; from there
+#: on the gains are constant and the rest of (7) is a time-invariant filter (measured floor of ‖Δ‖/‖P‖ on the
+#: catalogue: <= 3e-16)
+FH_CONVERGED_RTOL = 1e-14
