@@ -112,9 +112,9 @@ def as_weight(name: str, value, size: int, *, definite: bool) -> np.ndarray:
         raise ShapeError(f"{name}: expected shape ({size}, {size}), found {arr.shape}")
     norm1 = float(np.linalg.norm(arr, 1))
     asym = float(np.linalg.norm(arr - arr.T, 1))
-    if asym > tol.SYMMETRY_RTOL * max(norm1, np.finfo(float).tiny):
+    if asym > tol.WEIGHT_SYMMETRY_RTOL * max(norm1, np.finfo(float).tiny):
         raise NotSymmetricError(f"{name}: expected a symmetric matrix, found ‖{name} − {name}ᵀ‖₁/‖{name}‖₁ = "
-                                f"{asym / norm1:.3g} > {tol.SYMMETRY_RTOL:.3g}")
+                                f"{asym / norm1:.3g} > {tol.WEIGHT_SYMMETRY_RTOL:.3g}")
     arr = 0.5 * (arr + arr.T)
     eig = np.linalg.eigvalsh(arr)
     lo = float(eig[0])

@@ -12,8 +12,16 @@ import numpy as np
 EPS = float(np.finfo(float).eps)
 
 # --- input validation ---------------------------------------------------------------
-#: relative symmetry test ‖M − Mᵀ‖₁ <= SYMMETRY_RTOL·‖M‖₁ (scipy uses 100·eps in solve_discrete_are)
+#: relative symmetry test ‖M − Mᵀ‖₁ <= SYMMETRY_RTOL·‖M‖₁ of matrices we compute (scipy's own test in
+#: solve_discrete_are: ‖M − Mᴴ‖₁ > 100·spacing(‖M‖₁) rejects)
 SYMMETRY_RTOL = 100 * EPS
+#: relative symmetry test ‖W − Wᵀ‖₁ <= WEIGHT_SYMMETRY_RTOL·‖W‖₁ of a user's weight Q1, Q2, R (then symmetrized).
+#: The cost (3) depends only on the symmetric part (xᵀWx = xᵀ½(W + Wᵀ)x), so the test only catches a wrong
+#: matrix. scipy 1.17 solve_discrete_are accepts ‖W − Wᴴ‖₁ <= 100·spacing(‖W‖₁) ≈ 2.2e-14 relative, which rejects
+#: a matrix printed to 12 digits (relative asymmetry ~3e-13); cvxpy 1.9 (interface/matrix_utilities.is_hermitian)
+#: uses numpy.allclose(W, Wᵀ), i.e. entrywise rtol 1e-5 plus atol 1e-8 (not scale invariant). 1e-8 lies
+#: between them: a matrix printed to 9 or more significant digits passes, a transposed or wrong block does not.
+WEIGHT_SYMMETRY_RTOL = 1e-8
 #: eigenvalues >= −PSD_RTOL·‖M‖₂ count as non-negative
 PSD_RTOL = 1e-10
 #: singular values <= RANK_RTOL·σ_max·max(shape) count as zero (numpy.matrix_rank convention scaled up)
@@ -95,6 +103,9 @@ ROWSPACE_RTOL = 1e-8
 #: relative to |predicted| + (cost tolerance)/ΔN. The transient parts of J_c(N) converge
 #: geometrically (turnpike), so at N = 400…800 the slope is exact to far better than 1e-4.
 SLOPE_RTOL = 1e-4
+#: wording only (never a verdict): a refutation of "(15) minimizes (8)" is called "negligible in practice" when
+#: the gain of the better trajectory over the model's horizon K, |slope|·K, is at most this fraction of J_c(law)
+LITERAL_GAIN_NEGLIGIBLE = 1e-3
 #: a reference counts as "smooth" (Section VI) when the one-step linear-extrapolation error
 #: max‖r_{k+2} − 2r_{k+1} + r_k‖ of (17) is at most this fraction of its range max‖r_k − r_0‖
 #: (a step: 1; a ramp held after 50 samples: 0.02; a sinusoid of period 100 samples: 0.004)
