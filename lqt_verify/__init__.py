@@ -2,7 +2,7 @@
 *An Exact Solution for the Infinite Horizon LQ Optimal Output Tracking Problem*.
 
 Data flows one way: model (:class:`TrackingProblem`) → design (:func:`design`,
-:func:`finite_horizon`) → simulation (:func:`simulate`) → solvers (:mod:`lqt_verify.qp`,
+:func:`finite_horizon`) → simulation (:func:`simulate`) → solvers (:mod:`lqt_verify.solvers`,
 :mod:`lqt_verify.ocp`) → checks (:mod:`lqt_verify.checks`) → report / CLI.
 """
 

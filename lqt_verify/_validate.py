@@ -175,3 +175,23 @@ def labels(name: str, value, size: int, default_prefix: str) -> tuple[str, ...]:
     if len(labs) != size:
         raise ShapeError(f"{name}: expected {size} labels, found {len(labs)}")
     return labs
+
+
+def as_vector(name: str, value, size: int) -> np.ndarray:
+    """``value`` as a finite real vector of shape (size,) (a state x0, a constant reference r∞, …).
+
+    Raises ShapeError (wrong shape), NotRealError (complex) or NotFiniteError (NaN/inf), naming ``name``.
+    """
+    a = as_array(name, value, ndim=(0, 1, 2)).reshape(-1)  # a row or column vector is accepted too
+    if a.shape != (size,):
+        raise ShapeError(f"{name}: expected shape ({size},), found {np.shape(value)}")
+    return a
+
+
+def as_horizon(name: str, value, *, minimum: int = 1) -> int:
+    """``value`` as an integer horizon (number of steps) ≥ ``minimum``; raises ShapeError otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)):
+        raise ShapeError(f"{name}: expected an integer >= {minimum} (a horizon), found {_describe(value)}")
+    if int(value) < minimum:
+        raise ShapeError(f"{name}: expected an integer >= {minimum} (a horizon), found {int(value)}")
+    return int(value)

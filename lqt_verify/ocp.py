@@ -58,6 +58,7 @@ from .errors import InputError, ShapeError, SolverError
 from .finite_horizon import finite_horizon
 from .problem import TrackingProblem
 from .references import as_reference
+from .solvers.residuals import primal_residual
 
 __all__ = ["SOLVERS", "RICCATI_SOLVERS", "FiniteHorizonOCP", "OCPResult", "StructureTestResult", "available_solvers",
            "solver_tolerance", "solve_finite_horizon_ocp", "structure_test", "primal_residual"]
@@ -226,24 +227,6 @@ class StructureTestResult:
     ocp_b: OCPResult
 
 
-# --------------------------------------------------------------------------------------- certificates
-def primal_residual(problem: TrackingProblem, x, u, x0) -> float:
-    """Relative residual of x_{k+1} = A x_k + B u_k (1) and x_0 = a.
-
-    .. math:: \\max(\\max_k \\|x_{k+1} - A x_k - B u_k\\|_\\infty, \\|x_0 - a\\|_\\infty) /
-              (\\|A\\|_\\infty \\max_k\\|x_k\\|_\\infty + \\|B\\|_\\infty \\max_k\\|u_k\\|_\\infty + \\|a\\|_\\infty)
-    """
-    x = np.asarray(x, float)
-    u = np.asarray(u, float)
-    a = np.asarray(x0, float)
-    A, B = problem.A, problem.B
-    res = x[1:] - x[:-1] @ A.T - u @ B.T
-    num = max(float(np.max(np.abs(res))) if res.size else 0.0, float(np.max(np.abs(x[0] - a))))
-    den = (np.linalg.norm(A, np.inf) * np.max(np.abs(x)) + np.linalg.norm(B, np.inf) * np.max(np.abs(u))
-           + np.max(np.abs(a)))
-    return num / max(float(den), np.finfo(float).tiny)
-
-
 # ------------------------------------------------------------------------------------------ builder
 def _structure_options(solver: str, n: int, m: int, N: int) -> dict:
     """The stage structure of our layout, stated to the Riccati plugin instead of letting it detect it.
@@ -310,9 +293,7 @@ class FiniteHorizonOCP:
         _check_solver(solver)
         if not isinstance(problem, TrackingProblem):
             raise InputError(f"problem: expected a TrackingProblem, found {type(problem).__name__}")
-        if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
-            raise InputError(f"N: expected an integer >= 1, found {N!r}")
-        N = int(N)
+        N = v.as_horizon("N", N)
         t0 = time.perf_counter()
         self.problem, self.N, self.solver = problem, N, solver
         n, m, r = problem.n, problem.m, problem.r
@@ -435,10 +416,7 @@ def _inputs(problem: TrackingProblem, reference, x0):
     ref = as_reference(reference, problem.r)
     if ref.shape[0] < 2:
         raise ShapeError(f"reference: expected at least 2 rows (r_0 … r_N with N >= 1), found {ref.shape[0]}")
-    a = v.as_array("x0", x0, ndim=1)
-    if a.shape != (problem.n,):
-        raise ShapeError(f"x0: expected shape ({problem.n},), found {a.shape}")
-    return ref, a
+    return ref, v.as_vector("x0", x0, problem.n)
 
 
 def solve_finite_horizon_ocp(problem: TrackingProblem, reference, x0, *, solver: str = "osqp",

@@ -24,7 +24,7 @@ from . import _validate as v
 from .errors import InputError, ShapeError
 
 __all__ = ["step", "ramp", "ramp_then_hold", "sinusoid", "constant", "as_reference", "make_reference",
-           "REFERENCE_KINDS"]
+           "extrapolation_error", "REFERENCE_KINDS"]
 
 
 def _param(name, value) -> np.ndarray:
@@ -152,3 +152,17 @@ def make_reference(kind: str, n_samples: int, r: int, **params) -> np.ndarray:
         return fn(n_samples, params.pop(first), r=r, **params)
     except TypeError as exc:
         raise InputError(f"reference {kind}: bad parameters {sorted(params)}: {exc}") from None
+
+
+def extrapolation_error(reference) -> float:
+    """max‖r_{k+2} − 2r_{k+1} + r_k‖ / max‖r_k − r_0‖: how wrong the extrapolation of (17) is.
+
+    0 for a ramp, 1 for a step; compared with
+    :data:`~lqt_verify.tolerances.SMOOTH_EXTRAPOLATION_RTOL` to call a reference smooth.
+    """
+    ref = np.asarray(reference, dtype=float)
+    if ref.ndim != 2 or ref.shape[0] < 3:
+        return float("nan")
+    d2 = float(np.max(np.linalg.norm(ref[2:] - 2 * ref[1:-1] + ref[:-2], axis=1)))
+    rng = float(np.max(np.linalg.norm(ref - ref[0], axis=1)))
+    return d2 / rng if rng > 0 else 0.0

@@ -9,6 +9,7 @@ from numpy.testing import assert_allclose
 
 from lqt_verify import TrackingProblem, design, finite_horizon
 from lqt_verify import qp
+from lqt_verify.solvers import centered as centered_qp_module
 from lqt_verify import tolerances as tol
 from lqt_verify.design import steady_state
 from lqt_verify.errors import InputError, ShapeError, SolverError
@@ -226,7 +227,7 @@ def test_centered_qp_data_have_no_auxiliary_variables(terminal):
     t = design(p)
     sizes = []
     for N in (50, 100):
-        prob = qp._build_centered(p, t, N, terminal)[0]
+        prob = centered_qp_module._build_centered(p, t, N, terminal)[0]
         prob.param_dict["dx0_unit"].value = np.ones(p.n)
         data = prob.get_problem_data(cp.CLARABEL)[0]
         assert data["P"].shape[0] == (N + 1) * p.n + N * p.m
@@ -241,8 +242,8 @@ def test_centered_qp_with_multiplier_shift_matches_law_15(terminal):
     p, x0, r = MODELS["square"]()
     t = design(p)
     rho = float(t.certificates.spectral_radius)
-    N = int(np.ceil(1.25 * qp._SHIFT_DECADES / -np.log10(rho)))
-    assert N * -np.log10(rho) >= qp._SHIFT_DECADES and N >= p.n
+    N = int(np.ceil(1.25 * centered_qp_module._SHIFT_DECADES / -np.log10(rho)))
+    assert N * -np.log10(rho) >= centered_qp_module._SHIFT_DECADES and N >= p.n
     ag = qp.centered_agreement(p, t, r, x0, (N,), early=10, terminal=terminal)
     res = ag.results[0]
     _assert_ran(res, CLARABEL.values[0])
@@ -287,9 +288,12 @@ def test_checks_on_double_integrator():
 
 # ------------------------------------------------------------------------------------ verdict logic
 def _spoil(monkeypatch, name, spoil):
-    """Wrap qp.<name> so that its answer is spoiled by ``spoil`` (an inaccurate solver, simulated)."""
-    real = getattr(qp, name)
-    monkeypatch.setattr(qp, name, lambda *a, **k: spoil(real(*a, **k)))
+    """Wrap lqt_verify.solvers.<name> (what the checks call) so that its answer is spoiled by ``spoil``
+    (an inaccurate solver, simulated)."""
+    from lqt_verify import solvers
+
+    real = getattr(solvers, name)
+    monkeypatch.setattr(solvers, name, lambda *a, **k: spoil(real(*a, **k)))
 
 
 def _inflate_residual(q):

@@ -1,0 +1,237 @@
+"""(a) The centered QP: the LQ regulator about the steady state (x∞, u∞) of (11)/(21).
+
+For a constant reference law (15) reads u_k = −K_x x_k + M r∞ = u∞ − K_x (x_k − x∞), which must be the
+minimizer of the centered cost (:func:`centered_agreement`). The QP is written in one flat variable with
+sparse block data (a ``quad_form`` of the variable itself, so cvxpy adds no auxiliary variables) and with
+its dynamics multipliers shifted away from zero so that no subnormal numbers slow Clarabel down
+(:func:`_build_centered`, issue 6). Compiled problems are cached per (problem, tracker, N, formulation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from .. import tolerances as tol
+from .._validate import as_horizon, as_vector
+from ..design import Tracker, steady_state
+from ..errors import InputError
+from ..problem import TrackingProblem
+from ..references import constant
+from ..simulation import simulate
+from .qp_common import QPResult, _cached, _solve, _stagewise, _sym, _u_scale, primal_residual
+
+__all__ = ["centered_cost", "centered_qp", "CenteredAgreement", "centered_agreement"]
+
+
+# ============================================================================ (a) centered
+def centered_cost(problem: TrackingProblem, x, u, x_inf, u_inf, *, P=None) -> float:
+    """Centered LQ cost about the steady state (21), with the paper's factor ½.
+
+    .. math::
+
+        J_0 = \\tfrac12 \\sum_{k<N} (\\delta x_k^T Q \\delta x_k + \\delta u_k^T R \\delta u_k)
+              \\; [+ \\tfrac12 \\delta x_N^T P \\delta x_N], \\qquad
+        \\delta x = x - x_\\infty,\\; \\delta u = u - u_\\infty
+
+    ``x`` has N + 1 rows, ``u`` N rows; the bracketed terminal term is added when ``P`` is given.
+    """
+    dx = np.asarray(x, dtype=float) - np.asarray(x_inf, dtype=float)
+    du = np.asarray(u, dtype=float) - np.asarray(u_inf, dtype=float)
+    N = du.shape[0]
+    J = 0.5 * (np.einsum("ki,ij,kj->", dx[:N], problem.Q, dx[:N]) + np.einsum("ki,ij,kj->", du, problem.R, du))
+    if P is not None:
+        J += 0.5 * float(dx[N] @ np.asarray(P) @ dx[N])
+    return float(J)
+
+
+#: size of the constant shift of the dynamics multipliers, relative to ‖P‖₂ (see :func:`_build_centered`).
+#: Not a tolerance: any value far above the subnormal range (≈ 1e-308) and far below the multipliers'
+#: own scale works; measured |Δu| against the unshifted solve: quadrotor 2.5e-15 at 1e-6 (3.9e-11 at
+#: 1e-3), DAREX #11 ≈ 1e-9 for every value 1e-12 … 1e-6 (see _SHIFT_DECADES; issue 6 notes).
+_DUAL_SHIFT = 1e-6
+#: with ``terminal="equality"`` the shift is applied only when N ≥ n and ρᴺ ≤ 10^(−_SHIFT_DECADES),
+#: ρ the closed-loop spectral radius. Adding cᵀ(G z) leaves the minimizer unchanged only where
+#: the constraints are consistent; x_N = x∞ is inconsistent, to O(ρᴺ) relative, when an
+#: uncontrollable mode (|λ| ≤ ρ) must be steered to zero in N steps, or for N below the
+#: controllability index (≤ n). 32 decades = eps²: an inconsistency that small is invisible in
+#: double precision even after amplification by a condition number of 1/eps. Measured: DAREX #11
+#: (ρ = 0.90) at N ≤ 50 ends 'optimal_inaccurate' with the shift, 'optimal' without (issue 6 notes).
+#: ``terminal="cost"`` (only x_0 and the dynamics, always consistent) uses the same ρᴺ rule: for
+#: shorter horizons the gain is small (quadrotor, N = 2000: solve 0.053 s → 0.049 s), and the
+#: plain problem is solved more accurately where Q is singular and B badly scaled (DAREX #11,
+#: N = 1000: early |Δu| against law (15) 2.4e-15 unshifted, 1.4e-12 shifted; N = 4000 equality: 2.3e-15 vs 9.9e-11).
+_SHIFT_DECADES = 32.0
+
+
+def _build_centered(problem: TrackingProblem, tracker: Tracker, N: int, terminal: str):
+    """The centered QP (a) for a unit-scaled δx0, as one flat cvxpy variable with sparse data.
+
+    Two choices here are about speed only; neither changes the minimizer (issue 6):
+
+    * **No auxiliary variables.** ``½ zᵀ H z`` with the block-diagonal ``H = diag(I_N ⊗ Q, P_N, I_N ⊗ R)``
+      (P_N = P of (9) for ``terminal="cost"``, else 0) is passed as a ``quad_form`` of the variable
+      itself, so Clarabel receives P = H and the dynamics ``G z = 0``. The earlier
+      ``sum_squares(dX[:-1] @ Lq)`` made cvxpy add one auxiliary variable and one equality per
+      entry of ``dX @ Lq`` and ``dU @ Lr`` (KKT twice as large).
+    * **Multipliers kept away from zero.** The minimizer decays geometrically along the horizon
+      (from both ends with the terminal equality), and so do the multipliers of the dynamics
+      (the costates). For long horizons most of them, and of the vectors inside Clarabel's
+      triangular solves, fall below 2.2e-308 into the *subnormal* range, where every x86
+      floating-point operation is roughly 10–100× slower: the time of one KKT solve grew like
+      N^1.6 (measured 2000 → 16000: ×28 for ×8 the non-zeros, identical call counts; with the
+      CPU's flush-to-zero/denormals-are-zero flags set in a test harness the same solve took
+      0.078 s instead of 0.392 s at N = 16000, i.e. linear again). Adding
+      ``cᵀ(G z)`` — identically zero on the feasible set — to the objective shifts those
+      multipliers by the constant −c (``c = _DUAL_SHIFT·‖P‖₂·1``), so none of them is
+      subnormal; the objective reported is ``prob.value − cᵀ G z`` (a residual-size correction).
+      It is used only for long horizons, ρᴺ ≤ 10^(−_SHIFT_DECADES) (ρ the closed-loop spectral
+      radius), and with the terminal equality only for N ≥ n: there the equality is consistent to
+      round-off. Cost of the shift, measured: on the quadrotor none (|Δu| vs the unshifted
+      solve 2.5e-15), on DAREX #11 (singular Q, B ~ 1e-3) the early inputs agree with law (15)
+      to ≈ 1e-10 instead of 2e-15 — four decades inside QP_RTOL; ``_DUAL_SHIFT = 0`` disables it.
+    """
+    n = problem.n
+    G, nx, nu = _stagewise(problem, N)
+    PN = sp.csr_matrix(_sym(tracker.P)) if terminal == "cost" else sp.csr_matrix((n, n))
+    H = sp.block_diag([sp.kron(sp.eye(N), sp.csr_matrix(_sym(problem.Q))), PN,
+                       sp.kron(sp.eye(N), sp.csr_matrix(_sym(problem.R)))], format="csc")
+    rho = float(tracker.certificates.spectral_radius)
+    decades = N * -math.log10(rho) if 0.0 < rho < 1.0 else (math.inf if rho == 0.0 else 0.0)
+    shift = decades >= _SHIFT_DECADES and (terminal == "cost" or N >= n)
+    z = cp.Variable(nx + nu, name="dz")
+    d0 = cp.Parameter(n, name="dx0_unit")
+    obj = 0.5 * cp.quad_form(z, H, assume_PSD=True)
+    if shift:
+        c = _DUAL_SHIFT * max(float(np.linalg.norm(tracker.P, 2)), 1.0) * np.ones(G.shape[0])
+        g = np.asarray(G.T @ c).ravel()
+        obj = obj + g @ z
+    else:
+        g = np.zeros(nx + nu)
+    cons = [G @ z == 0, z[:n] == d0]
+    if terminal == "equality":
+        cons.append(z[N * n:nx] == 0)
+    return cp.Problem(cp.Minimize(obj), cons), z, d0, g
+
+
+def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *, terminal: str = "equality",
+                solver_options: dict | None = None) -> QPResult:
+    """Centered LQ problem about the steady state (11)/(21), solved by Clarabel.
+
+    .. math::
+
+        \\min_{u}\\; \\tfrac12 \\sum_{k=0}^{N-1} (x_k - x_\\infty)^T Q (x_k - x_\\infty)
+              + (u_k - u_\\infty)^T R (u_k - u_\\infty)
+        \\quad\\text{s.t. } x_{k+1} = A x_k + B u_k,\\; x_0 \\text{ given},
+
+    and either :math:`x_N = x_\\infty` (``terminal="equality"``) or the extra term
+    :math:`\\tfrac12 (x_N - x_\\infty)^T P (x_N - x_\\infty)` (``terminal="cost"``, P of (9)).
+    :math:`(x_\\infty, u_\\infty)` = :func:`lqt_verify.design.steady_state` (``tracker``, ``r_inf``).
+
+    With the terminal cost P (the infinite-horizon cost-to-go of the centered problem) the
+    minimizer is :math:`u_k = u_\\infty - K_x (x_k - x_\\infty)` — law (15) for a constant
+    reference — for every N; with the terminal equality it converges to it as N grows.
+
+    For r > m (case 2 of Section IV) :math:`(x_\\infty, u_\\infty)` is the least-squares steady
+    state of (23) with :math:`e_\\infty \\ne 0`; the centered problem then checks that law (15) is
+    the LQ regulator about the steady state (21) that the law itself converges to, not that it
+    tracks r∞ (it cannot).
+
+    Parameters
+    ----------
+    problem, tracker : the problem and its design (:func:`lqt_verify.design`)
+    r_inf : (r,) array_like — constant reference
+    x0 : (n,) array_like — initial state
+    N : int — horizon (number of inputs)
+    terminal : {"equality", "cost"}
+    solver_options : dict, optional — passed to Clarabel (e.g. ``max_iter``)
+
+    Raises
+    ------
+    SolverError
+        Clarabel's status is not exactly ``optimal``.
+    """
+    if terminal not in ("equality", "cost"):
+        raise InputError(f"terminal: expected 'equality' or 'cost', found {terminal!r}")
+    N = as_horizon("N", N)
+    x0 = as_vector("x0", x0, problem.n)
+    x_inf, u_inf = steady_state(tracker, as_vector("r_inf", r_inf, problem.r))
+    (prob, z, d0, g), hit = _cached((id(problem), id(tracker), N, "centered-" + terminal), (problem, tracker),
+                                    lambda: _build_centered(problem, tracker, N, terminal))
+    # the centered problem is homogeneous in δx0 (minimizer linear, value quadratic): solve it for
+    # δx0/σ, σ = max|δx0|, so that the compiled shift c of _build_centered is relative to the data
+    dx0 = x0 - x_inf
+    sigma = float(np.max(np.abs(dx0)))
+    if sigma == 0.0:
+        sigma = 1.0
+    d0.value = dx0 / sigma
+    status, iters, ct, st = _solve(prob, what=f"centered QP (N = {N}, terminal = {terminal})",
+                                   solver_options=solver_options)
+    n, m = problem.n, problem.m
+    zv = z.value
+    x = sigma * zv[:(N + 1) * n].reshape(N + 1, n) + x_inf
+    u = sigma * zv[(N + 1) * n:].reshape(N, m) + u_inf
+    objective = sigma ** 2 * (float(prob.value) - float(g @ zv))
+    P = tracker.P if terminal == "cost" else None
+    return QPResult(x=x, u=u, objective=objective, cost=centered_cost(problem, x, u, x_inf, u_inf, P=P),
+                    status=status, iterations=iters, compile_time=ct, solve_time=st,
+                    primal_residual=primal_residual(problem, x, u, x0, xN=x_inf if terminal == "equality" else None),
+                    solver=prob.solver_stats.solver_name, N=N, formulation="centered-" + terminal, cached=hit)
+
+
+@dataclass(frozen=True, eq=False)
+class CenteredAgreement:
+    """Centered QP vs law (15) on a ladder of horizons (:func:`centered_agreement`)."""
+
+    horizons: tuple[int, ...]
+    du_early: np.ndarray
+    """per N: max_{k<early} ‖u_QP,k − u_law,k‖_∞ / scale"""
+    du_profile: np.ndarray
+    """|Δu_k|_∞ / scale for every k < N of the largest horizon"""
+    results: tuple[QPResult, ...]
+    scale: float
+    """max |u_law| over the largest horizon (floored), the denominator of du"""
+    early: int
+    terminal: str
+    tolerance: float
+    """QP_RTOL: what 'solver precision' means here"""
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.du_early[-1] <= self.tolerance)
+
+
+def centered_agreement(problem: TrackingProblem, tracker: Tracker, r_inf, x0, horizons, *, early: int = 10,
+                       terminal: str = "equality", solver_options: dict | None = None) -> CenteredAgreement:
+    """Early-step agreement of :func:`centered_qp` with law (15), per horizon N.
+
+    Law (15) is simulated from the same x0 with the constant reference (:func:`lqt_verify.simulate`,
+    ``law="preview"``); for a constant reference it is :math:`u_k = u_\\infty - K_x(x_k - x_\\infty)`,
+    the LQR about the steady state (21). With ``terminal="equality"`` the difference over the
+    first ``early`` steps must fall to solver precision as N grows; with ``terminal="cost"`` it
+    must be at solver precision for every N.
+    """
+    hs = tuple(as_horizon("N", N) for N in horizons)
+    if not hs:
+        raise InputError("horizons: expected at least one horizon, found none")
+    if isinstance(early, bool) or not isinstance(early, (int, np.integer)) or early < 1:
+        raise InputError(f"early: expected a positive integer, found {early!r}")
+    r_inf = as_vector("r_inf", r_inf, problem.r)
+    Nmax = max(hs)
+    law = simulate(problem, tracker, constant(Nmax + 1, r_inf, r=problem.r), x0, law="preview")
+    sc = _u_scale(law.u)
+    res, du = [], []
+    profile = None
+    for N in hs:
+        q = centered_qp(problem, tracker, r_inf, x0, N, terminal=terminal, solver_options=solver_options)
+        res.append(q)
+        d = np.max(np.abs(q.u - law.u[:N]), axis=1) / sc
+        du.append(float(np.max(d[:min(early, N)])))
+        if N == Nmax:
+            profile = d
+    return CenteredAgreement(horizons=hs, du_early=np.array(du), du_profile=profile, results=tuple(res), scale=sc,
+                             early=int(early), terminal=terminal, tolerance=tol.QP_RTOL)

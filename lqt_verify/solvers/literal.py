@@ -1,0 +1,296 @@
+"""(b) The literal centralized cost (8) with the terminal condition x_N = x∞ of Section IV.
+
+:func:`literal_cost_qp` solves it on one horizon, :func:`literal_cost_ladder` on a ladder of horizons,
+and :func:`literal_cost_condition` gives the analytic boundedness condition ([q; s] in the row space of
+[A − I, B]) against which the ladder is read.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from .. import tolerances as tol
+from .._validate import as_horizon, as_vector
+from ..costs import centralized_cost, centralized_stage_costs
+from ..design import Tracker, steady_state
+from ..errors import InputError
+from ..problem import TrackingProblem
+from ..references import constant
+from ..simulation import simulate
+from .qp_common import QPResult, _cached, _factor, _rows, _solve, _u_scale, primal_residual
+
+__all__ = ["literal_cost_qp", "LiteralCondition", "literal_cost_condition", "LiteralLadder", "literal_cost_ladder"]
+
+
+# ============================================================================ (b) literal (8)
+def _build_literal(problem: TrackingProblem, N: int):
+    n, m = problem.n, problem.m
+    A, B = problem.A, problem.B
+    Lq, Lr = _factor(problem.Q), _factor(problem.R)
+    X = cp.Variable((N + 1, n), name="X")
+    U = cp.Variable((N, m), name="U")
+    x0 = cp.Parameter(n, name="x0")
+    xt = cp.Parameter(n, name="xtilde_inf")
+    xN = cp.Parameter(n, name="x_inf")
+    off = cp.Parameter(name="offset")
+    # ȳᵀQ1ȳ + eᵀQ2e = (x − x̃∞)ᵀQ(x − x̃∞) because C̄x̃∞ = 0 and C_r x̃∞ = r∞ (Section III)
+    obj = (0.5 * cp.sum_squares((X[:-1] - _rows(xt, N, n)) @ Lq) + 0.5 * cp.sum_squares(U @ Lr) - N * off)
+    cons = [X[1:] == X[:-1] @ A.T + U @ B.T, X[0] == x0, X[N] == xN]
+    return cp.Problem(cp.Minimize(obj), cons), X, U, x0, xt, xN, off
+
+
+def literal_cost_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *,
+                    solver_options: dict | None = None) -> QPResult:
+    """Minimize the literal centralized cost (8) truncated at N, with :math:`x_N = x_\\infty`.
+
+    .. math::
+
+        \\min_u \\sum_{k=0}^{N-1} \\ell(x_k, u_k), \\quad
+        \\ell = \\tfrac12(\\bar y^T Q_1 \\bar y + e^T Q_2 e + u^T R u
+                 - \\bar y_\\infty^T Q_1 \\bar y_\\infty - u_\\infty^T R u_\\infty)
+
+    s.t. :math:`x_{k+1} = A x_k + B u_k`, :math:`x_0` given, :math:`x_N = x_\\infty` (the
+    zero-steady-state-error condition of Section IV), :math:`(x_\\infty, u_\\infty)` of (21).
+    For finite N this QP is strictly convex in U and always has a minimizer. ``cost`` is
+    recomputed with :func:`lqt_verify.costs.centralized_cost`; ``objective`` is the solver's.
+    """
+    N = as_horizon("N", N)
+    x0 = as_vector("x0", x0, problem.n)
+    r_inf = as_vector("r_inf", r_inf, problem.r)
+    x_inf, u_inf = steady_state(tracker, r_inf)
+    ybar_inf = problem.Cbar @ x_inf
+    (prob, X, U, p0, pt, pN, poff), hit = _cached((id(problem), None, N, "literal-8"), (problem,),
+                                                  lambda: _build_literal(problem, N))
+    p0.value, pt.value, pN.value = x0, problem.reference_state(r_inf), x_inf
+    poff.value = 0.5 * float(ybar_inf @ problem.Q1 @ ybar_inf + u_inf @ problem.R @ u_inf)
+    status, iters, ct, st = _solve(prob, what=f"literal cost (8) QP (N = {N})", solver_options=solver_options)
+    x, u = X.value, U.value
+    return QPResult(x=x, u=u, objective=float(prob.value),
+                    cost=centralized_cost(problem, x, u, r_inf, x_inf, u_inf), status=status, iterations=iters,
+                    compile_time=ct, solve_time=st, primal_residual=primal_residual(problem, x, u, x0, xN=x_inf),
+                    solver=prob.solver_stats.solver_name, N=N, formulation="literal-8", cached=hit)
+
+
+@dataclass(frozen=True, eq=False)
+class LiteralCondition:
+    """Analytic condition for the literal cost (8) to be bounded below (:func:`literal_cost_condition`)."""
+
+    q: np.ndarray
+    """Q(x∞ − x̃∞) = C̄ᵀQ1ȳ∞ + C_rᵀQ2e∞: gradient of ℓ in x at the steady state"""
+    s: np.ndarray
+    """R u∞: gradient of ℓ in u at the steady state"""
+    lam: np.ndarray
+    """least-squares λ* of [A − I, B]ᵀλ = [q; s]"""
+    residual: float
+    """‖[q; s] − [A − I, B]ᵀλ*‖ / scale"""
+    tolerance: float
+    scale: float
+    """‖Q‖₂(‖x∞‖ + ‖x̃∞‖) + ‖R‖₂‖u∞‖"""
+    bounded: bool
+    """residual ≤ tolerance: the linear terms telescope, (8) = centered cost + constant + N·ℓ∞"""
+    ell_inf: float
+    """ℓ(x∞, u∞) = ½e∞ᵀQ2e∞: the summand of (8) at the law's own steady state"""
+    ell_tolerance: float
+    law_finite: bool
+    """ell_inf ≤ ell_tolerance: the law's summand tends to zero (r ≤ m), so J_c(law) is finite"""
+    predicted_slope: float
+    """min of ℓ over steady states (A − I)ξ + Bν = 0 about (x∞, u∞): the slope of J_c(N) vs N"""
+    best_steady_state: tuple[np.ndarray, np.ndarray]
+    """(x∞ + ξ*, u∞ + ν*): the steady state where ℓ is smallest"""
+
+    @property
+    def predicted_verdict(self) -> str:
+        """``"law-infinite"`` (ℓ∞ ≠ 0), ``"bounded-optimal"`` (telescopes) or ``"unbounded"``."""
+        if not self.law_finite:
+            return "law-infinite"
+        return "bounded-optimal" if self.bounded else "unbounded"
+
+
+def _ell_scale(problem: TrackingProblem, x_inf, u_inf, xt) -> float:
+    """Size of the terms the summand ℓ of (8) is made of near (x∞, u∞):
+    ½(‖Q‖(‖x∞‖ + ‖x̃∞‖)² + ‖R‖‖u∞‖²); round-off in ℓ is ROUNDOFF_RTOL times this."""
+    return max(0.5 * (np.linalg.norm(problem.Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
+                      + np.linalg.norm(problem.R, 2) * np.linalg.norm(u_inf) ** 2), np.finfo(float).tiny)
+
+
+def literal_cost_condition(problem: TrackingProblem, tracker: Tracker, r_inf) -> LiteralCondition:
+    """Analytic condition for (8) to be bounded below, and the predicted slope of J_c(N).
+
+    **Expansion.** With :math:`\\delta x = x - x_\\infty`, :math:`\\delta u = u - u_\\infty` and
+    :math:`\\tilde x_\\infty = C_r^T (C_r C_r^T)^{-1} r_\\infty`, the summand of (8) is exactly
+
+    .. math::
+
+        \\ell(x, u) = \\tfrac12(\\delta x^T Q \\delta x + \\delta u^T R \\delta u) + q^T\\delta x + s^T\\delta u
+                     + \\ell_\\infty,\\quad q = Q(x_\\infty - \\tilde x_\\infty),\\; s = R u_\\infty,\\;
+        \\ell_\\infty = \\tfrac12 e_\\infty^T Q_2 e_\\infty,
+
+    because :math:`\\bar y^T Q_1 \\bar y + e^T Q_2 e = (x - \\tilde x_\\infty)^T Q (x - \\tilde x_\\infty)`.
+
+    **Telescoping.** Along any trajectory :math:`\\delta x_{k+1} = A\\delta x_k + B\\delta u_k`
+    (since :math:`x_\\infty = A x_\\infty + B u_\\infty`). If :math:`[q; s] = [A - I, B]^T\\lambda`
+    then :math:`q^T\\delta x_k + s^T\\delta u_k = \\lambda^T(\\delta x_{k+1} - \\delta x_k)` and
+    :math:`\\sum_{k<N} \\ell = \\text{centered cost} + \\lambda^T(\\delta x_N - \\delta x_0) + N\\ell_\\infty`:
+    with :math:`\\ell_\\infty = 0` (r ≤ m) (8) is bounded below and its minimizer is the LQR about
+    the steady state, i.e. law (15).
+
+    **Otherwise** the component of :math:`g = [q; s]` orthogonal to the row space is non-zero,
+    i.e. there is a steady-state direction :math:`z = (\\xi, \\nu)`, :math:`[A - I, B] z = 0`, with
+    :math:`g^T z \\ne 0`; sitting at :math:`(x_\\infty + \\varepsilon\\xi, u_\\infty + \\varepsilon\\nu)`
+    costs :math:`\\varepsilon g^T z + O(\\varepsilon^2) + \\ell_\\infty` per step, which is below
+    :math:`\\ell_\\infty` for a suitable ε: (8) is unbounded below even with :math:`x_N = x_\\infty`.
+    The best such steady state solves :math:`\\min \\tfrac12 z^T H z + g^T z` s.t.
+    :math:`[A - I, B] z = 0`, :math:`H = \\operatorname{diag}(Q, R)`, in closed form on a null-space
+    basis Z: :math:`z^* = -Z (Z^T H Z)^{-1} Z^T g`, value
+    :math:`-\\tfrac12 g^T Z (Z^T H Z)^{-1} Z^T g`. ``predicted_slope`` = ℓ∞ + that value is the
+    per-step cost of the best steady state and predicts the slope of J_c(N) vs N (turnpike:
+    an optimal long trajectory goes there, stays, and returns to x∞). :math:`Z^T H Z` is positive
+    definite because R > 0 and :math:`(Q^{1/2}, A)` has no unobservable mode at z = 1.
+    """
+    n = problem.n
+    r_inf = as_vector("r_inf", r_inf, problem.r)
+    x_inf, u_inf = steady_state(tracker, r_inf)
+    xt = problem.reference_state(r_inf)
+    Q, R = problem.Q, problem.R
+    q = Q @ (x_inf - xt)
+    s = R @ u_inf
+    g = np.concatenate([q, s])
+    G = np.hstack([problem.A - np.eye(n), problem.B])
+    lam, *_ = np.linalg.lstsq(G.T, g, rcond=None)
+    sc = max(np.linalg.norm(Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) + np.linalg.norm(R, 2)
+             * np.linalg.norm(u_inf), np.finfo(float).tiny)
+    residual = float(np.linalg.norm(g - G.T @ lam) / sc)
+    e_inf = problem.Cr @ x_inf - r_inf
+    ell_inf = 0.5 * float(e_inf @ problem.Q2 @ e_inf)
+    ell_tol = tol.ROUNDOFF_RTOL * _ell_scale(problem, x_inf, u_inf, xt)
+    Z = sla.null_space(G)
+    H = sla.block_diag(Q, R)
+    Hz = Z.T @ H @ Z
+    gz = Z.T @ g
+    w = -np.linalg.solve(Hz, gz)
+    z = Z @ w
+    descent = 0.5 * float(gz @ w)  # = −½ gzᵀ Hz⁻¹ gz ≤ 0
+    return LiteralCondition(q=q, s=s, lam=lam, residual=residual, tolerance=tol.ROWSPACE_RTOL, scale=sc,
+                            bounded=bool(residual <= tol.ROWSPACE_RTOL), ell_inf=ell_inf, ell_tolerance=ell_tol,
+                            law_finite=bool(ell_inf <= ell_tol), predicted_slope=ell_inf + descent,
+                            best_steady_state=(x_inf + z[:n], u_inf + z[n:]))
+
+
+@dataclass(frozen=True, eq=False)
+class LiteralLadder:
+    """The literal cost (8) on a ladder of horizons (:func:`literal_cost_ladder`)."""
+
+    horizons: tuple[int, ...]
+    Jc_qp: np.ndarray
+    """J_c(N) of the QP minimizer, recomputed by :func:`lqt_verify.costs.centralized_cost`"""
+    Jc_law: float
+    """J_c of law (15) summed until the summand is at round-off (inf when it tends to ℓ∞ ≠ 0)"""
+    Jc_law_partial: np.ndarray
+    """Σ_{k<N} ℓ_k along law (15), per N (finite even when J_c(law) is not)"""
+    law_steps: int
+    law_summand_limit: float
+    """|ℓ_K| at the end of the law simulation"""
+    law_tail_bound: float
+    """geometric bound on the neglected tail |ℓ_K| ρ/(1 − ρ)"""
+    slopes: np.ndarray
+    """(J_c(N_i) − J_c(N_{i−1}))/(N_i − N_{i−1}) between consecutive rungs"""
+    du_early: np.ndarray
+    """per N: max_{k<early} ‖u_QP − u_law‖_∞ / scale"""
+    cost_tolerance: float
+    """absolute tolerance on J comparisons: QP_RTOL·(|J_c(law)| + ½δx0ᵀPδx0 + N_max·(offset + |ℓ_K|)),
+    offset = ½(ȳ∞ᵀQ1ȳ∞ + u∞ᵀRu∞)"""
+    du_tolerance: float
+    verdict: str
+    """"unbounded", "bounded-optimal", "law-infinite" or "inconclusive" (from the numbers above)"""
+    results: tuple[QPResult, ...]
+    counterexample: QPResult | None = None
+    """a QP trajectory with J_c(N) < J_c(law) − tol, when there is one"""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+def literal_cost_ladder(problem: TrackingProblem, tracker: Tracker, r_inf, x0,
+                        horizons=(50, 100, 200, 400, 800), *, early: int = 10, max_law_steps: int = 200_000,
+                        solver_options: dict | None = None) -> LiteralLadder:
+    """Solve :func:`literal_cost_qp` on a ladder of N and compare with J_c of law (15).
+
+    **Key fact.** Any finite trajectory with :math:`x_N = x_\\infty`, continued by staying at
+    :math:`(x_\\infty, u_\\infty)`, is feasible for the infinite-horizon problem (8), and when
+    :math:`e_\\infty = 0` (r ≤ m) the continuation adds nothing: its stage cost
+    :math:`\\ell(x_\\infty, u_\\infty) = \\tfrac12 e_\\infty^T Q_2 e_\\infty` is zero. Hence, if law (15)
+    minimized (8), :math:`J_c(N) \\ge J_c(\\text{law})` for every N. A QP value
+    :math:`J_c(N) < J_c(\\text{law}) - \\text{tol}` is therefore an explicit counterexample trajectory
+    (it is returned as ``counterexample``).
+
+    Verdict (from the measured numbers only):
+
+    * ``"law-infinite"``: the law's summand does not vanish (|ℓ_K| > round-off): J_c(law) = ∞.
+    * ``"unbounded"``: J_c(N_max) < J_c(law) − tol and the last two slopes are negative
+      (J_c(N) keeps decreasing, roughly linearly in N).
+    * ``"bounded-optimal"``: J_c(N) ≥ J_c(law) − tol for all N, |J_c(N_max) − J_c(law)| ≤ tol and
+      the early QP controls agree with the law to QP_RTOL.
+    * ``"inconclusive"`` otherwise.
+    """
+    hs = tuple(sorted({as_horizon("N", N) for N in horizons}))
+    if len(hs) < 3:
+        raise InputError(f"horizons: expected at least 3 distinct horizons (two slopes), found {horizons!r}")
+    r_inf = as_vector("r_inf", r_inf, problem.r)
+    x0 = as_vector("x0", x0, problem.n)
+    x_inf, u_inf = steady_state(tracker, r_inf)
+    rho = float(tracker.certificates.spectral_radius)
+    # the law's summand decays at least like ρ^k: simulate until ρ^K is far below round-off
+    K = hs[-1] + 1
+    if 0 < rho < 1:
+        K = max(K, int(math.ceil(math.log(tol.ROUNDOFF_RTOL * 1e-6) / math.log(rho))))
+    K = min(K, int(max_law_steps))
+    K = max(K, hs[-1] + 1)
+    law = simulate(problem, tracker, constant(K + 1, r_inf, r=problem.r), x0, law="preview")
+    ell = centralized_stage_costs(problem, law.x, law.u, r_inf, x_inf, u_inf)
+    csum = np.cumsum(ell)
+    xt = problem.reference_state(r_inf)
+    limit = float(abs(ell[-1]))
+    tail = limit * rho / (1 - rho) if rho < 1 else float("inf")
+    law_finite = limit <= tol.ROUNDOFF_RTOL * _ell_scale(problem, x_inf, u_inf, xt)
+    Jlaw = float(csum[-1]) if law_finite else float("inf")
+    partial = np.array([float(csum[N - 1]) for N in hs])
+    dx0 = x0 - x_inf
+    ybar_inf = problem.Cbar @ x_inf
+    offset = 0.5 * float(ybar_inf @ problem.Q1 @ ybar_inf + u_inf @ problem.R @ u_inf)
+    # magnitudes the J values are made of: the law's value, the transient, and N·offset that (8)
+    # subtracts from N quadratic terms (the cancellation the solver's relative accuracy applies to)
+    Jscale = (abs(Jlaw) if law_finite else 0.0) + 0.5 * abs(float(dx0 @ tracker.P @ dx0)) \
+        + hs[-1] * (offset + abs(float(ell[-1])))
+    Jtol = tol.QP_RTOL * Jscale
+    usc = _u_scale(law.u[:hs[-1]])
+    results, Jc, du = [], [], []
+    for N in hs:
+        q = literal_cost_qp(problem, tracker, r_inf, x0, N, solver_options=solver_options)
+        results.append(q)
+        Jc.append(q.cost)
+        du.append(float(np.max(np.abs(q.u[:min(early, N)] - law.u[:min(early, N)])) / usc))
+    Jc = np.array(Jc)
+    du = np.array(du)
+    slopes = np.diff(Jc) / np.diff(np.array(hs, dtype=float))
+    counter = None
+    notes = []
+    if not law_finite:
+        verdict = "law-infinite"
+        notes.append(f"summand of (8) along law (15) tends to {ell[-1]:.6g} ≠ 0 (e∞ ≠ 0): J_c(law) = ∞")
+    else:
+        below = Jc < Jlaw - Jtol
+        if np.any(below):
+            counter = results[int(np.argmin(Jc))]
+        if below[-1] and slopes[-1] < 0 and slopes[-2] < 0:
+            verdict = "unbounded"
+        elif (not np.any(below)) and abs(Jc[-1] - Jlaw) <= Jtol and du[-1] <= tol.QP_RTOL:
+            verdict = "bounded-optimal"
+        else:
+            verdict = "inconclusive"
+    return LiteralLadder(horizons=hs, Jc_qp=Jc, Jc_law=Jlaw, Jc_law_partial=partial, law_steps=K,
+                         law_summand_limit=limit, law_tail_bound=tail, slopes=slopes, du_early=du,
+                         cost_tolerance=Jtol, du_tolerance=tol.QP_RTOL, verdict=verdict, results=tuple(results),
+                         counterexample=counter, notes=tuple(notes))

@@ -1,0 +1,145 @@
+"""Shared machinery of the cvxpy + Clarabel QPs: results, the compiled-problem cache, the solve with its
+status rule, the one primal-residual definition and the stage-wise sparse data.
+
+Solver status
+-------------
+Only status ``cvxpy.OPTIMAL`` is accepted. ``OPTIMAL_INACCURATE``, an iteration/time limit,
+infeasibility or a cvxpy ``SolverError`` raise :class:`lqt_verify.errors.SolverError` with
+``backend="cvxpy-clarabel"`` and the status. These QPs have *only equality constraints*: Clarabel then
+solves them exactly in its initial KKT solve and reports ``iterations == 0`` — that is not a failure, and
+the evidence that the backend ran is the status, the solver's own solve time and the primal residual we
+compute from the returned solution.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from .. import tolerances as tol
+from ..errors import SolverError
+from ..problem import TrackingProblem
+from .residuals import primal_residual
+
+__all__ = ["BACKEND", "QPResult", "clear_cache", "primal_residual"]
+
+BACKEND = "cvxpy-clarabel"
+_CACHE_SIZE = 32
+_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
+
+
+# ============================================================================ results
+@dataclass(frozen=True, eq=False)
+class QPResult:
+    """A QP solved by Clarabel through cvxpy, with numbers we computed ourselves.
+
+    ``objective`` is the solver's value; ``cost`` is recomputed by us from ``x``, ``u`` with
+    :mod:`lqt_verify.costs` (or :func:`centered_cost`). ``primal_residual`` is
+    ``max(|x_{k+1} − A x_k − B u_k|, |x_0 − x0|, |x_N − x∞|)`` divided by
+    ``max(‖A‖₂ max|x|, ‖B‖₂ max|u|, max|x0|, max|x∞|)``.
+    """
+
+    x: np.ndarray
+    """states x_0 … x_N, shape (N + 1, n)"""
+    u: np.ndarray
+    """inputs u_0 … u_{N−1}, shape (N, m)"""
+    objective: float
+    cost: float
+    status: str
+    iterations: int
+    compile_time: float
+    """seconds cvxpy spent compiling (small on a cached, already-compiled problem)"""
+    solve_time: float
+    """seconds Clarabel reports for its solve"""
+    primal_residual: float
+    solver: str
+    N: int
+    formulation: str = ""
+    cached: bool = False
+    """True when the compiled problem came from the cache"""
+
+
+def clear_cache() -> None:
+    """Drop all cached compiled problems."""
+    _CACHE.clear()
+
+
+# ============================================================================ helpers
+def _factor(M: np.ndarray) -> np.ndarray:
+    """L with ``M = L Lᵀ`` for a symmetric PSD M (eigh; columns of zero eigenvalues dropped)."""
+    M = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
+    w, V = np.linalg.eigh(M)
+    keep = w > tol.PSD_RTOL * max(float(np.max(np.abs(w))) if w.size else 0.0, np.finfo(float).tiny)
+    if not np.any(keep):
+        return np.zeros((M.shape[0], 1))
+    return V[:, keep] * np.sqrt(w[keep])
+
+
+def _rows(param: cp.Parameter, k: int, n: int):
+    """A (k, n) expression whose every row is the (n,) parameter (DPP: constant @ parameter)."""
+    return np.ones((k, 1)) @ cp.reshape(param, (1, n), order="C")
+
+
+def _cached(key: tuple, owners: tuple, build):
+    hit = _CACHE.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], owners)):
+        _CACHE.move_to_end(key)
+        return hit[1], True
+    comp = build()
+    _CACHE[key] = (owners, comp)
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return comp, False
+
+
+def _solve(prob: cp.Problem, *, what: str, solver_options: dict | None) -> tuple[str, int, float, float]:
+    opts = dict(solver_options or {})
+    # cvxpy's COO canonicalization backend: on the centered QP ≈ 20 % faster than the default C++
+    # one (quadrotor, N = 8000: 0.084 s vs 0.103 s), and on the full-preview QP, whose (N+1, n)
+    # reference Parameter the SciPy backend handles badly, 0.012 s vs 0.063 s (C++) vs 2.8 s (SciPy)
+    # at N = 400 (measured, issue 6)
+    opts.setdefault("canon_backend", cp.COO_CANON_BACKEND)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the inaccurate-status warning: we raise instead
+            prob.solve(solver=cp.CLARABEL, **opts)
+    except cp.error.SolverError as exc:
+        raise SolverError(f"{what}: Clarabel failed: {exc}", backend=BACKEND, status="solver_error") from None
+    status = prob.status
+    if status != cp.OPTIMAL:
+        raise SolverError(f"{what}: expected status {cp.OPTIMAL!r}, found {status!r} (only an exactly optimal "
+                          f"status is accepted)", backend=BACKEND, status=status)
+    stats = prob.solver_stats
+    iters = int(stats.num_iters) if stats.num_iters is not None else -1
+    if iters < 0:
+        raise SolverError(f"{what}: Clarabel reported no iteration count", backend=BACKEND, status=status)
+    solve_t = float(stats.solve_time) if stats.solve_time is not None else float("nan")
+    comp_t = float(prob.compilation_time) if prob.compilation_time is not None else float("nan")
+    return status, iters, comp_t, solve_t
+
+
+def _u_scale(*arrays) -> float:
+    return max(max(float(np.max(np.abs(a))) if np.size(a) else 0.0 for a in arrays), np.finfo(float).tiny)
+
+
+def _stagewise(problem: TrackingProblem, N: int):
+    """Sparse data of the stage-wise LQ problem in one flat variable ``z = [x_0 … x_N, u_0 … u_{N−1}]``.
+
+    Returns ``(G, nx, nu)`` with the dynamics ``x_{k+1} − A x_k − B u_k = 0`` as ``G z = 0``
+    (G of shape (N n, nx + nu); row nnz 1 + nnz(row of A) + nnz(row of B): linear in N).
+    """
+    n, m = problem.n, problem.m
+    A, B = sp.csr_matrix(problem.A), sp.csr_matrix(problem.B)
+    Gx = sp.kron(sp.eye(N, N + 1, k=1), sp.eye(n)) - sp.kron(sp.eye(N, N + 1), A)
+    G = sp.hstack([Gx, -sp.kron(sp.eye(N), B)], format="csc")
+    return G, (N + 1) * n, N * m
+
+
+def _sym(M) -> np.ndarray:
+    M = np.asarray(M, dtype=float)
+    return 0.5 * (M + M.T)
