@@ -2,16 +2,25 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _validate as v
+from . import tolerances as tol
 from .costs import tracking_cost
+from .errors import IllConditionedError, InputError, RecursionDivergedError, ShapeError
 from .problem import TrackingProblem
 from .references import as_reference
 
-__all__ = ["FiniteHorizonSolution", "finite_horizon"]
+__all__ = ["FiniteHorizonSolution", "finite_horizon", "METHODS"]
+
+#: ``"auto"``: exact recursion until P_k is certified converged, then the time-invariant filters;
+#: ``"exact"``: the step-by-step recursion (7) for every k
+METHODS = ("auto", "exact")
+
+_G_NAME = "G_k = R + BᵀP_{k+1}B"
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,9 +42,186 @@ class FiniteHorizonSolution:
     reference: np.ndarray
     cost: float
     """the optimal value of (5) (= (3)), with the paper's factor ½"""
+    method: str = "exact"
+    """how (7) was evaluated: ``"exact"`` (step by step for every k) or ``"converged"`` (step by step for
+    k >= ``converged_index``, constant gains and time-invariant filters below it)"""
+    converged_index: int | None = None
+    """the k at which ‖P_k − P‖/‖P‖ <= ``convergence_tolerance`` was certified (None: never within N)"""
+    convergence_measure: float | None = None
+    """the measured ‖Δ‖_F/‖P_k‖_F at ``converged_index`` (Δ: Newton correction of P_k towards the DARE
+    solution P), or the last measured value when not certified (None: never measured)"""
+    convergence_tolerance: float = tol.FH_CONVERGED_RTOL
+    input_reduction: float | None = None
+    """None, or ‖B V₂‖₂/‖B‖₂ when the inputs were reduced to range(Bᵀ) (see :func:`finite_horizon`)"""
+    note: str = ""
+    """how the result was computed, in words (which steps were exact, the certificate, any reduction)"""
 
 
-def finite_horizon(problem: TrackingProblem, reference, x0) -> FiniteHorizonSolution:
+def _check_gain_matrix(G, k: int, P_next, P_prev=None) -> None:
+    """Raise a typed error when G_k = R + BᵀP_{k+1}B is non-finite or has cond₂ > MAX_CONDITION.
+
+    ``P_next`` is P_{k+1}, ``P_prev`` is P_{k+2} (the last one computed before it, None at k = N − 1).
+    """
+    if not np.all(np.isfinite(G)):
+        before = "" if P_prev is None else f"; max |entry| of P_{k + 2}: {_largest_finite(P_prev):.3g}"
+        raise RecursionDivergedError(
+            f"finite_horizon: P_{k + 1} of (7) has non-finite entries ({int(np.sum(~np.isfinite(P_next)))} of "
+            f"{P_next.size}{before}): the backward recursion overflowed at k = {k + 1}",
+            matrix=f"P_{k + 1}", index=k + 1)
+    w = np.linalg.eigvalsh(G)
+    cond = float(w[-1] / w[0]) if w[0] > 0 else float("inf")
+    if not cond <= tol.MAX_CONDITION:
+        raise IllConditionedError(
+            f"finite_horizon: {_G_NAME} at k = {k} (m × m, symmetric positive definite in exact arithmetic) "
+            f"has condition number {cond:.3g} > {tol.MAX_CONDITION:.0e} (eigenvalues {w[0]:.3g} … {w[-1]:.3g}): "
+            "R is lost in rounding against BᵀP_{k+1}B in a direction of the inputs that BᵀP_{k+1}B does not "
+            "weigh, so the recursion (7), which solves with G_k, cannot give u_k to working precision (the QP "
+            "(5) itself may still be well posed: a KKT/QP solve, e.g. lqt_verify.ocp, does not form G_k)",
+            matrix=_G_NAME, condition=cond, index=k)
+
+
+def _largest_finite(M) -> float:
+    f = np.asarray(M)[np.isfinite(M)]
+    return float(np.max(np.abs(f))) if f.size else float("nan")
+
+
+def _newton_correction(A, B, Q, R, Pk) -> float:
+    """‖Δ‖_F / ‖P_k‖_F for the Newton (Kleinman–Hewer) step Δ of the DARE (9) from P_k.
+
+    With :math:`K = (R + B^T P_k B)^{-1} B^T P_k A`, :math:`\\varphi = A - BK` and the residual
+    :math:`\\mathcal R = Q + A^T P_k \\varphi - P_k`, Δ solves the Stein equation
+    :math:`\\Delta = \\varphi^T \\Delta \\varphi + \\mathcal R`; Newton's method converges quadratically to the
+    stabilizing solution P, so :math:`\\|P_k - P\\| = \\|\\Delta\\| + O(\\|\\Delta\\|^2)`. Returns inf when
+    ρ(φ) >= 1 (P_k is not yet in the region where the estimate applies).
+    """
+    from scipy.linalg import solve_discrete_lyapunov
+
+    G = R + B.T @ Pk @ B
+    K = np.linalg.solve(G, B.T @ Pk @ A)
+    phi = A - B @ K
+    if np.max(np.abs(np.linalg.eigvals(phi))) >= 1:
+        return float("inf")
+    res = Q + A.T @ Pk @ phi - Pk
+    res = 0.5 * (res + res.T)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # scipy's LinAlgWarning for a nilpotent φ; the result is checked below
+        D = solve_discrete_lyapunov(phi.T, res)
+    val = float(np.linalg.norm(D) / max(np.linalg.norm(Pk), np.finfo(float).tiny))
+    return val if np.isfinite(val) else float("inf")
+
+
+def _input_reduction(problem: TrackingProblem):
+    """(T, ‖B V₂‖₂/‖B‖₂) with u = T a, a ∈ R^{rank B}, or None when B has full column rank.
+
+    B = U Σ Vᵀ = B V₁ V₁ᵀ + B V₂ V₂ᵀ with σ(V₂) <= RANK_RTOL·σ_max·max(n, m): the component
+    b = V₂ᵀu does not move the state, so its optimum given a = V₁ᵀu minimizes uᵀRu alone:
+    :math:`b = -(V_2^T R V_2)^{-1} V_2^T R V_1 a`, i.e. :math:`u = T a`, :math:`T = V_1 - V_2 W`.
+    """
+    B, R = problem.B, problem.R
+    n, m = B.shape
+    _, s, Vt = np.linalg.svd(B)
+    rank = int(np.sum(s > tol.RANK_RTOL * s[0] * max(n, m))) if s.size and s[0] > 0 else 0
+    if rank >= m or rank == 0:
+        return None
+    V1, V2 = Vt[:rank].T, Vt[rank:].T
+    W = np.linalg.solve(V2.T @ R @ V2, V2.T @ R @ V1)
+    T = V1 - V2 @ W
+    leak = float(np.linalg.norm(B @ V2, 2) / s[0])
+    return T, leak
+
+
+def _solve(problem, ref, x0, *, method, T):
+    """The recursion (7) on the inputs u = T a (T = None: the plain recursion). Returns the filled arrays.
+
+    Overflow is not warned about: it is detected (non-finite G_k, SR, x, u) and raised as a typed error.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _solve_unguarded(problem, ref, x0, method=method, T=T)
+
+
+def _solve_unguarded(problem, ref, x0, *, method, T):
+    A, Q = problem.A, problem.Q
+    B = problem.B if T is None else problem.B @ T  # n × m_a
+    R = problem.R if T is None else 0.5 * ((T.T @ problem.R @ T) + (T.T @ problem.R @ T).T)
+    n, ma = problem.n, B.shape[1]
+    N = ref.shape[0] - 1
+    xt = problem.reference_state(ref)
+    Qxt = xt @ Q.T  # rows Q x̃_k
+    P = np.empty((N + 1, n, n))
+    SR = np.empty((N + 1, n))
+    K = np.empty((N, ma, n))
+    vff = np.empty((N, ma))
+    BT = B.T
+    P[N] = Q
+    SR[N] = Qxt[N]
+    auto = method == "auto"
+    kc = None  # converged index
+    measure = None
+    measured_at = None
+    next_cert = -1  # k at which the next Newton certificate may be tried (after the cheap pre-test)
+    gap = 8
+    nQ = float(np.linalg.norm(Q))
+    k = N - 1
+    while k >= 0:
+        Pk1 = P[k + 1]
+        BtP = BT @ Pk1
+        G = R + BtP @ B
+        _check_gain_matrix(G, k, Pk1, P[k + 2] if k + 2 <= N else None)
+        # one solve with G (m × m, positive definite) for K_{x_k} and G⁻¹BᵀSR_{k+1}
+        sol = np.linalg.solve(G, np.column_stack([BtP @ A, BT @ SR[k + 1]]))
+        K[k] = sol[:, :n]
+        vff[k] = sol[:, n]
+        phi = A - B @ K[k]
+        Pk = Q + A.T @ Pk1 @ phi
+        P[k] = 0.5 * (Pk + Pk.T)
+        SR[k] = Qxt[k] + phi.T @ SR[k + 1]
+        if auto and k > 0:
+            # P_k − P_{k+1} is the DARE residual of P_{k+1} (P_k is nondecreasing in N − k): a cheap necessary
+            # test before the Newton certificate
+            nP = float(np.linalg.norm(P[k]))
+            if (k <= next_cert or next_cert < 0) and np.isfinite(nP) \
+                    and np.linalg.norm(P[k] - Pk1) <= 100 * tol.FH_CONVERGED_RTOL * max(nP, nQ):
+                measure = _newton_correction(A, B, Q, R, P[k])
+                measured_at = k
+                if measure <= tol.FH_CONVERGED_RTOL:
+                    kc = k
+                    k -= 1
+                    break
+                next_cert = k - gap
+                gap *= 2
+        k -= 1
+    if kc is not None and kc > 0:
+        from .simulation import propagate
+
+        Pc = P[kc]
+        BtP = BT @ Pc
+        G = R + BtP @ B
+        _check_gain_matrix(G, kc - 1, Pc)
+        Kc = np.linalg.solve(G, BtP @ A)
+        RB = np.linalg.solve(G, BT)  # RB of (7) = G⁻¹Bᵀ
+        phic = A - B @ Kc
+        P[:kc] = Pc
+        K[:kc] = Kc
+        # SR_k = Q x̃_k + φᵀ SR_{k+1} for k < kc: a time-invariant filter over reversed time j = kc − k
+        s = propagate(phic.T, Qxt[kc - 1::-1], SR[kc])
+        SR[:kc + 1] = s[::-1]
+        vff[:kc] = SR[1:kc + 1] @ RB.T
+    x = np.empty((N + 1, n))
+    u = np.empty((N, ma))
+    x[0] = x0
+    k0 = 0
+    if kc is not None and kc > 0:
+        # x_{k+1} = (A − B K_c) x_k + B v_k for k < kc: the same compiled propagation as simulate
+        x[:kc + 1] = propagate(phic, vff[:kc] @ BT, x0)
+        u[:kc] = -x[:kc] @ Kc.T + vff[:kc]
+        k0 = kc
+    for k in range(k0, N):
+        u[k] = -K[k] @ x[k] + vff[k]
+        x[k + 1] = A @ x[k] + B @ u[k]
+    return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=kc, measure=measure, measured_at=measured_at)
+
+
+def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "auto") -> FiniteHorizonSolution:
     """Exact minimizer of the finite-horizon cost (3)/(5) by the recursion (7).
 
     With :math:`\\tilde x_k = C_r^T (C_r C_r^T)^{-1} r_k` and the stable forms
@@ -52,57 +238,110 @@ def finite_horizon(problem: TrackingProblem, reference, x0) -> FiniteHorizonSolu
         u_k &= -K_{x_k} x_k + G_k^{-1} B^T SR_{k+1}
                \\;(RB = R^{-1} B^T [I + P_{k+1} B R^{-1} B^T]^{-1} = G_k^{-1} B^T)
 
+    Evaluation
+    ----------
+    ``method="exact"`` runs (7) step by step for k = N−1 … 0 and the closed loop forward.
+    ``method="auto"`` (default) runs it step by step from k = N down until P_k is **certified** converged to
+    the DARE solution P of (9): the Newton (Kleinman–Hewer) correction Δ of P_k, solving
+    :math:`\\Delta = \\varphi_k^T \\Delta \\varphi_k + (Q + A^T P_k \\varphi_k - P_k)`, satisfies
+    :math:`\\|\\Delta\\|_F \\le` ``FH_CONVERGED_RTOL`` :math:`\\cdot \\|P_k\\|_F` (:math:`\\|P_k - P\\| = \\|\\Delta\\|
+    + O(\\|\\Delta\\|^2)`). Below that index k_c the gains are constant (P_k := P_{k_c}), the adjoint
+    :math:`SR_k = Q\\tilde x_k + \\varphi^T SR_{k+1}` is a time-invariant filter over reversed time and the
+    closed loop :math:`x_{k+1} = \\varphi x_k + B v_k` a time-invariant filter forward; both are evaluated by
+    :func:`lqt_verify.simulation.propagate` (complex Schur basis, :func:`scipy.signal.lfilter`). The steps
+    k >= k_c (near N) stay exact. Where P_k is not certified within N steps (short horizons, slow closed
+    loops) the exact recursion is used for every k; ``method``, ``converged_index``,
+    ``convergence_measure`` and ``note`` of the result say which happened.
+
+    Inputs without effect
+    ---------------------
+    If :math:`G_k` is near-singular and B has a numerical null space (rank B < m, e.g. m > n), the
+    component :math:`V_2^T u` (null space of B) does not move the state and its optimum is fixed by R alone;
+    (7) is then run on :math:`u = T a` (see ``input_reduction``), which is the same QP up to the measured
+    ‖B V₂‖/‖B‖, and :math:`G_k` of the reduced inputs is well conditioned.
+
     Parameters
     ----------
     reference : (N + 1, r) array_like
         Rows :math:`r_0 … r_N` (the horizon N is ``len(reference) − 1``, N >= 1).
     x0 : (n,) array_like
         Initial state :math:`x_0 = a`.
+    method : {"auto", "exact"}
+        See *Evaluation*.
 
     Raises
     ------
     ShapeError
         Wrong reference or x0 shape, or N < 1.
+    InputError
+        Unknown ``method``.
+    IllConditionedError
+        :math:`G_k = R + B^T P_{k+1} B` has a condition number above ``MAX_CONDITION`` (and no null space of B
+        explains it); names the matrix, k and the condition number.
+    RecursionDivergedError
+        P_k, SR_k or the trajectory overflowed (NaN/inf); names the quantity and k.
+
+    References
+    ----------
+    Paper, Section III, eqs. (3), (5), (6), (7); G. A. Hewer, "An iterative technique for the computation of
+    the steady state gains for the discrete optimal regulator", IEEE TAC 16 (1971) (the Newton step).
     """
+    if method not in METHODS:
+        raise InputError(f"method: expected one of {METHODS}, found {method!r}")
     ref = as_reference(reference, problem.r)
     N = ref.shape[0] - 1
     if N < 1:
-        from .errors import ShapeError
-
         raise ShapeError(f"reference: expected at least 2 rows (r_0 … r_N with N >= 1), found {ref.shape[0]}")
     x0 = v.as_array("x0", x0, ndim=1)
     if x0.shape != (problem.n,):
-        from .errors import ShapeError
-
         raise ShapeError(f"x0: expected shape ({problem.n},), found {x0.shape}")
-    A, B, Q, R = problem.A, problem.B, problem.Q, problem.R
-    n, m = problem.n, problem.m
-    xt = problem.reference_state(ref)
-    P = np.empty((N + 1, n, n))
-    SR = np.empty((N + 1, n))
-    K = np.empty((N, m, n))
-    vff = np.empty((N, m))
-    Qxt = xt @ Q.T  # rows Q x̃_k
-    BT = B.T
-    P[N] = Q
-    SR[N] = Qxt[N]
-    for k in range(N - 1, -1, -1):
-        Pk1 = P[k + 1]
-        BtP = BT @ Pk1
-        G = R + BtP @ B
-        # one solve with G = R + BᵀP_{k+1}B (m × m, positive definite) for K_{x_k} and G⁻¹BᵀSR_{k+1}
-        sol = np.linalg.solve(G, np.column_stack([BtP @ A, BT @ SR[k + 1]]))
-        K[k] = sol[:, :n]
-        vff[k] = sol[:, n]
-        phi = A - B @ K[k]
-        Pk = Q + A.T @ Pk1 @ phi
-        P[k] = 0.5 * (Pk + Pk.T)
-        SR[k] = Qxt[k] + phi.T @ SR[k + 1]
-    x = np.empty((N + 1, n))
-    u = np.empty((N, m))
-    x[0] = x0
-    for k in range(N):
-        u[k] = -K[k] @ x[k] + vff[k]
-        x[k + 1] = A @ x[k] + B @ u[k]
+    T = None
+    leak = None
+    try:
+        out = _solve(problem, ref, x0, method=method, T=None)
+    except IllConditionedError as exc:
+        red = _input_reduction(problem)
+        if red is None:
+            raise
+        T, leak = red
+        try:
+            out = _solve(problem, ref, x0, method=method, T=T)
+        except IllConditionedError as exc2:
+            raise IllConditionedError(
+                f"{exc2} (after reducing the inputs to range(Bᵀ), rank {T.shape[1]} of m = {problem.m}; "
+                f"unreduced: {exc})", matrix=exc2.matrix, condition=exc2.condition, index=exc2.index) from exc
+    x, u, P, SR, K, vff = out["x"], out["u"], out["P"], out["SR"], out["K"], out["v"]
+    for name, arr in (("SR", SR), ("x", x), ("u", u)):
+        bad = ~np.all(np.isfinite(arr.reshape(arr.shape[0], -1)), axis=1)
+        if bad.any():
+            idx = int(np.flatnonzero(bad)[0] if name != "SR" else np.flatnonzero(bad)[-1])
+            raise RecursionDivergedError(
+                f"finite_horizon: {name}_{idx} is not finite (overflow; largest finite |entry| "
+                f"{_largest_finite(arr):.3g})", matrix=name, index=idx)
+    if T is not None:
+        u = u @ T.T
+        K = T @ K  # (m × m_a)(N, m_a, n) → (N, m, n)
+        vff = vff @ T.T
+    kc, meas = out["kc"], out["measure"]
+    if kc is not None:
+        used = "converged"
+        note = (f"exact recursion (7) for k = {kc} … {N - 1}; P_{kc} certified converged "
+                f"(Newton correction ‖Δ‖/‖P‖ = {meas:.2e} <= {tol.FH_CONVERGED_RTOL:.0e}); constant gains and "
+                f"time-invariant filters (Schur + lfilter) for k = 0 … {kc - 1}")
+    else:
+        used = "exact"
+        if method == "exact":
+            note = f"exact recursion (7) for every k = 0 … {N - 1} (method='exact')"
+        elif meas is None:
+            note = (f"exact recursion (7) for every k = 0 … {N - 1}: P_k did not settle within N = {N} steps "
+                    "(no convergence certificate attempted)")
+        else:
+            note = (f"exact recursion (7) for every k = 0 … {N - 1}: P_k not certified converged within N = {N} "
+                    f"steps (last Newton correction ‖Δ‖/‖P‖ = {meas:.2e} at k = {out['measured_at']}, tolerance "
+                    f"{tol.FH_CONVERGED_RTOL:.0e})")
+    if T is not None:
+        note += (f"; inputs reduced to u = T a (rank B = {T.shape[1]} < m = {problem.m}, "
+                 f"‖B V₂‖/‖B‖ = {leak:.1e}) because {_G_NAME} was near-singular")
     return FiniteHorizonSolution(x=x, u=u, P=P, SR=SR, Kx=K, v=vff, reference=ref,
-                                 cost=tracking_cost(problem, x, u, ref))
+                                 cost=tracking_cost(problem, x, u, ref), method=used, converged_index=kc,
+                                 convergence_measure=meas, input_reduction=leak, note=note)

@@ -160,3 +160,5 @@ VALUE_ITERATION_STOP = 1e-13
 #: on the gains are constant and the rest of (7) is a time-invariant filter (measured floor of ‖Δ‖/‖P‖ on the
 #: catalogue: <= 3e-16)
 FH_CONVERGED_RTOL = 1e-14
+#: finite_horizon(method="auto") vs method="exact" and vs an independent sparse KKT solve of (3) (issue 11)
+FH_AGREEMENT_RTOL = 1e-12

@@ -113,3 +113,173 @@ def test_bad_inputs():
         finite_horizon(p, np.zeros((5, 1)), np.zeros(3))
     with pytest.raises(ShapeError, match=r"reference: expected shape \(K \+ 1, 1\)"):
         finite_horizon(p, np.zeros((5, 2)), np.zeros(2))
+
+
+# ------------------------------------------------------------------------ issue 11: (7) at closed-form speed
+def kkt_solution(p, ref, x0):
+    """Minimize (3) s.t. (1), x_0 = a by one sparse LU of the augmented KKT system (independent of (7)).
+
+    Variables z = (x_0 … x_N, u_0 … u_{N−1}); (3) = ½‖H z − g‖² with the block-diagonal rows Q1^½ C̄ x_k,
+    Q2^½ C_r x_k (target Q2^½ r_k) and R^½ u_k; constraints E z = f: x_0 = a, x_{k+1} − A x_k − B u_k = 0.
+    With s = H z − g the optimality conditions are the sparse symmetric system
+    [[−I, H, 0], [Hᵀ, 0, Eᵀ], [0, E, 0]] (s, z, λ) = (g, 0, f), solved by SuperLU: no product BᵀPB is formed
+    and unstable A does not blow up (multiple shooting), so its accuracy is that of the problem.
+    Returns x, u, cost (3).
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    A, B, Cr = p.A, p.B, p.Cr
+    n, m = p.n, p.m
+    N = ref.shape[0] - 1
+    Cbar = np.eye(n) - Cr.T @ np.linalg.solve(Cr @ Cr.T, Cr)  # (4)
+    q1h, q2h, rh = _sqrt_psd(p.Q1), _sqrt_psd(p.Q2), _sqrt_psd(p.R)
+    nx, nu = (N + 1) * n, N * m
+    Hx = sp.kron(sp.eye(N + 1), sp.csr_matrix(np.vstack([q1h @ Cbar, q2h @ Cr])))
+    H = sp.block_diag([Hx, sp.kron(sp.eye(N), sp.csr_matrix(rh))]).tocsr()
+    g = np.concatenate([np.column_stack([np.zeros((N + 1, n)), ref @ q2h.T]).ravel(), np.zeros(nu)])
+    Ex = sp.eye(nx) - sp.kron(sp.eye(N + 1, k=-1), sp.csr_matrix(A))
+    Eu = -sp.kron(sp.vstack([sp.csr_matrix((1, N)), sp.eye(N)]), sp.csr_matrix(B))
+    E = sp.hstack([Ex, Eu]).tocsr()
+    f = np.concatenate([x0, np.zeros(N * n)])
+    ns, nz = H.shape
+    K = sp.bmat([[-sp.eye(ns), H, None], [H.T, None, E.T], [None, E, None]]).tocsc()
+    z = spsolve(K, np.concatenate([g, np.zeros(nz), f]))[ns:ns + nz]
+    return z[:nx].reshape(N + 1, n), z[nx:].reshape(N, m), 0.5 * float(np.sum((H @ z - g) ** 2))
+
+
+def _case(name, N, seed=3):
+    from lqt_verify.variants import get_variant
+
+    p = get_variant(name).problem
+    rng = np.random.default_rng(seed)
+    ref = 0.1 * np.cumsum(rng.standard_normal((N + 1, p.r)), axis=0)  # a random walk: r_k varies every step
+    return p, ref, rng.standard_normal(p.n)
+
+
+FIELDS = ("x", "u", "P", "SR", "Kx", "v")
+
+
+@pytest.mark.parametrize("name, N", [
+    ("quadrotor", 400),  # r = m = 4, R = 1e-6
+    ("quadrotor", 2000),
+    ("cartpole", 500),  # open-loop unstable, r = m = 1
+    ("darex-13", 100),  # open-loop eigenvalue 3, r = 2 < m = 3
+    ("quadruple-tank-overactuated", 300),  # r = 1 < m = 2
+    ("cartpole-underactuated", 500),  # r = 2 > m = 1
+    ("double-integrator", 150),
+])
+def test_auto_equals_exact_recursion_and_kkt_solve(name, N):
+    """method="auto" (exact near N, then constant gains + Schur/lfilter filters) equals the step-by-step (7)
+    and the independent sparse KKT solve to FH_AGREEMENT_RTOL; the convergence certificate is recorded."""
+    from lqt_verify.design import regulator
+
+    p, ref, x0 = _case(name, N)
+    fast = finite_horizon(p, ref, x0)
+    exact = finite_horizon(p, ref, x0, method="exact")
+    assert exact.method == "exact" and exact.converged_index is None
+    assert fast.method == "converged", fast.note
+    kc = fast.converged_index
+    assert 0 < kc < N and fast.convergence_measure <= tol.FH_CONVERGED_RTOL
+    assert f"P_{kc} certified converged" in fast.note
+    # the certified P_kc against the DARE solution of design's regulator stage (an independent solver)
+    d_dare = tol.rel_diff(fast.P[kc], regulator(p).P)
+    assert d_dare <= tol.FORMULA_RTOL
+    assert np.array_equal(fast.P[:kc], np.broadcast_to(fast.P[kc], fast.P[:kc].shape))
+    x, u, cost = kkt_solution(p, ref, x0)
+    d_exact = {f: tol.rel_diff(getattr(fast, f), getattr(exact, f)) for f in FIELDS}
+    d_exact["cost"] = abs(fast.cost - exact.cost) / abs(exact.cost)
+    d_kkt = {"x": tol.rel_diff(fast.x, x), "u": tol.rel_diff(fast.u, u), "cost": abs(fast.cost - cost) / abs(cost),
+             "u (exact)": tol.rel_diff(exact.u, u)}
+    print(f"{name} N={N}: certified at k={kc} (‖Δ‖/‖P‖ = {fast.convergence_measure:.1e} <= "
+          f"{tol.FH_CONVERGED_RTOL:.0e}; vs DARE {d_dare:.1e}); auto vs exact "
+          + ", ".join(f"{k} {v:.1e}" for k, v in d_exact.items()) + "; vs KKT "
+          + ", ".join(f"{k} {v:.1e}" for k, v in d_kkt.items()) + f" (tolerance {tol.FH_AGREEMENT_RTOL:.0e})")
+    assert max(d_exact.values()) <= tol.FH_AGREEMENT_RTOL
+    assert max(d_kkt.values()) <= tol.FH_AGREEMENT_RTOL
+
+
+def test_short_horizon_and_slow_loop_use_the_exact_recursion_everywhere():
+    """Where P_k is not certified within N (a short horizon; a closed loop with ρ ≈ 0.999) every step is exact,
+    the result says so, and it equals method="exact" exactly and the KKT solve to FH_AGREEMENT_RTOL."""
+    from lqt_verify import TrackingProblem
+
+    short = _case("quadrotor", 40)
+    slow_p = TrackingProblem(A=[[1.0]], B=[[1.0]], Cr=[[1.0]], Q1=[0.0], Q2=[1e-6], R=[1.0])  # K ≈ 1e-3
+    rng = np.random.default_rng(5)
+    slow = (slow_p, np.cumsum(rng.standard_normal((1201, 1)), axis=0), np.array([2.0]))
+    for p, ref, x0 in (short, slow):
+        sol = finite_horizon(p, ref, x0)
+        assert sol.method == "exact" and sol.converged_index is None
+        assert "exact recursion (7) for every k" in sol.note and "not" in sol.note, sol.note
+        ex = finite_horizon(p, ref, x0, method="exact")
+        for f in FIELDS:
+            np.testing.assert_array_equal(getattr(sol, f), getattr(ex, f))
+        x, u, cost = kkt_solution(p, ref, x0)
+        du, dx = tol.rel_diff(sol.u, u), tol.rel_diff(sol.x, x)
+        print(f"{p.name or 'slow loop'} N={ref.shape[0] - 1}: {sol.note}; vs KKT u {du:.1e}, x {dx:.1e}")
+        assert max(du, dx, abs(sol.cost - cost) / cost) <= tol.FH_AGREEMENT_RTOL
+
+
+# ------------------------------------------------------------------- issue 10 item 3: typed errors
+def test_issue10_two_equal_inputs_with_tiny_R_is_solved():
+    """Issue 10's example: A = 0.5, B = [1, 1], C_r = 1, Q1 = 0, Q2 = 1e4, R = 1e-14·I. G_k = R + BᵀP_{k+1}B is
+    singular in floating point (1e4 + 1e-14 = 1e4), but the QP is well posed: only u1 + u2 moves the state and
+    R splits it equally. (7) on the reduced input (u = T a) must match the full KKT solve and the equivalent
+    scalar problem (B = 1, R = ½·1e-14 on s = u1 + u2), and give u1 = u2."""
+    from lqt_verify import TrackingProblem
+
+    p = TrackingProblem(A=[[0.5]], B=[[1.0, 1.0]], Cr=[[1.0]], Q1=[0.0], Q2=[1e4], R=[1e-14, 1e-14])
+    scalar = TrackingProblem(A=[[0.5]], B=[[1.0]], Cr=[[1.0]], Q1=[0.0], Q2=[1e4], R=[0.5e-14])
+    rng = np.random.default_rng(1)
+    ref, x0 = rng.standard_normal((41, 1)), np.array([0.7])
+    x, u, cost = kkt_solution(p, ref, x0)
+    s = finite_horizon(scalar, ref, x0, method="exact")
+    for method in ("auto", "exact"):
+        sol = finite_horizon(p, ref, x0, method=method)
+        assert sol.input_reduction is not None and sol.input_reduction <= tol.RANK_RTOL
+        assert "inputs reduced" in sol.note
+        d = {"u vs KKT": tol.rel_diff(sol.u, u), "x vs KKT": tol.rel_diff(sol.x, x),
+             "cost vs KKT": abs(sol.cost - cost) / cost, "x vs scalar": tol.rel_diff(sol.x, s.x),
+             "u1+u2 vs scalar": tol.rel_diff(sol.u.sum(axis=1), s.u[:, 0]),
+             "u1 − u2": float(np.max(np.abs(sol.u[:, 0] - sol.u[:, 1]))) / tol.scale(sol.u)}
+        print(f"issue-10 example, method={method}: " + ", ".join(f"{k} {v:.1e}" for k, v in d.items()))
+        assert max(d.values()) <= tol.FH_AGREEMENT_RTOL
+
+
+def test_singular_gain_matrix_is_a_typed_error():
+    """B invertible but rotated, Q = diag(1e4, 0) (Q1 = 0) and R = 1e-14·I: G_{N−1} = R + BᵀQB loses R in
+    rounding (cond = inf in floating point) and B has no null space to remove: IllConditionedError naming
+    G_k, k and the condition number, never numpy's LinAlgError. (The QP itself is well posed here — the sparse
+    KKT solve above handles it — so the message says that (7), which solves with G_k, is what fails.)"""
+    from lqt_verify import TrackingProblem
+    from lqt_verify.errors import IllConditionedError, NumericalError
+
+    c, s = np.cos(0.5), np.sin(0.5)
+    p = TrackingProblem(A=[[0.5, 0.1], [0.0, 0.3]], B=[[c, -s], [s, c]], Cr=[[1.0, 0.0]], Q1=[0.0, 0.0],
+                        Q2=[1e4], R=[1e-14, 1e-14])
+    for method in ("auto", "exact"):
+        with pytest.raises(IllConditionedError, match=r"G_k = R \+ BᵀP_\{k\+1\}B at k = 4 .*condition number") as e:
+            finite_horizon(p, np.ones((6, 1)), np.zeros(2), method=method)
+        assert isinstance(e.value, NumericalError) and isinstance(e.value, RuntimeError)
+        assert e.value.matrix.startswith("G_k") and e.value.index == 4  # k = N − 1
+        assert not e.value.condition <= tol.MAX_CONDITION
+
+
+def test_overflow_of_the_recursion_is_a_typed_error():
+    """A = 1e160: AᵀQA overflows in the first step, P_{N−1} is inf/NaN: RecursionDivergedError naming P_k."""
+    from lqt_verify import TrackingProblem
+    from lqt_verify.errors import RecursionDivergedError
+
+    p = TrackingProblem(A=[[1e160]], B=[[1.0]], Cr=[[1.0]], Q1=[0.0], Q2=[1.0], R=[1.0])
+    with pytest.raises(RecursionDivergedError, match=r"P_4 of \(7\) has non-finite entries") as e:
+        finite_horizon(p, np.ones((6, 1)), [1.0])
+    assert e.value.matrix == "P_4" and e.value.index == 4
+
+
+def test_unknown_method_is_an_input_error():
+    from lqt_verify.catalogue import double_integrator
+    from lqt_verify.errors import InputError
+
+    with pytest.raises(InputError, match=r"method: expected one of \('auto', 'exact'\), found 'fast'"):
+        finite_horizon(double_integrator().problem, np.zeros((5, 1)), np.zeros(2), method="fast")
