@@ -20,6 +20,7 @@ name                               case   why it is in the catalogue
 ``dc-motor``                       square DC motor speed (CTMS tutorials)
 ``washout-zero-at-1``              square invariant zero at z = 1: F = 0, (14) unsolvable
 ``washout-mimo``                   square 2×2, DC gain of rank 1: rank F = 1 < 2
+``washout-overactuated``           under  r = 1 < m = 2, both inputs through washouts: F = 0
 ``darex-11``                       under  DAREX example (scipy's darex #11), 9 states
 ``darex-12``                       square DAREX (scipy's darex #12), ‖A‖ = 1e6
 ``darex-13``                       under  DAREX (scipy's darex #13), Q = R = 1e6·I
@@ -576,6 +577,41 @@ def washout_mimo() -> Variant:
         notes=_WASHOUT_NOTES + "G(0) = [[0, 1/3], [0, 1/4]] has rank 1 (det G(s) = s/((s+1)(s+2)(s+4))). "
               "Only references r with r1/r2 = 4/3 are reachable in steady state. Q1 = diag(1, 0, 0, 0), "
               "Q2 = 10 I, R = I.")
+
+
+@register("washout-overactuated")
+def washout_overactuated() -> Variant:
+    """1 output, 2 inputs, each through a washout: r = 1 < m = 2 and F = 0 (case 3 of (14), pinv)."""
+    dt = 0.1
+    # u1 -> s/((s+1)(s+2)) and u2 -> s/((s+3)(s+4)), summed into the one tracked output
+    Ac = np.array([[0.0, 1.0, 0.0, 0.0],
+                   [-2.0, -3.0, 0.0, 0.0],
+                   [0.0, 0.0, 0.0, 1.0],
+                   [0.0, 0.0, -12.0, -7.0]])
+    Bc = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    Cr = np.array([[0.0, 1.0, 0.0, 1.0]])
+    p = TrackingProblem.from_continuous(Ac, Bc, Cr, dt=dt, Q1=[1, 0, 1, 0], Q2=[10], R=[1, 1],
+                                        name="washout-overactuated",
+                                        description="two washouts into one output (r = 1 < m = 2), ZOH 0.1 s",
+                                        source="constructed for this suite",
+                                        state_labels=("x1", "x1_dot", "x3", "x3_dot"), input_labels=("u1", "u2"),
+                                        output_labels=("y",))
+    K = settling_horizon(p)
+    return Variant(
+        name="washout-overactuated",
+        description=("G = [s/((s+1)(s+2)), s/((s+3)(s+4))] after ZOH: 1 output, 2 inputs, DC gain 0, so F = 0 and "
+                     "the paper's pinv law (case 3) gives e∞ = −r∞."),
+        source="constructed for this suite: G(s) = [s/((s+1)(s+2)), s/((s+3)(s+4))] (two washouts summed into one "
+               "output), controllable canonical form, ZOH at 0.1 s",
+        problem=p, x0=np.array([0.5, 0.0, -0.5, 0.0]), r_const=np.array([1.0]), horizon=K,
+        references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.1], period=5.0, hold=3.0, start=0.5)),
+        tags=("under", "degenerate", "zero-at-1"),
+        notes=_WASHOUT_NOTES + "x1' = x2, x2' = -2 x1 - 3 x2 + u1; x3' = x4, x4' = -12 x3 - 7 x4 + u2; "
+              "y = x2 + x4 = s x1 + s x3. G(0) = [0, 0]: rank 0 < r = 1, although r < m, the case in which the "
+              "paper says 'an exact solution can be obtained using the Moore-Penrose pseudoinverse'. pinv(F) "
+              "truncated at the rank threshold is 0 (design.paper_pinv_tracker), so K_S = K_Q, the feedforward "
+              "of (15) vanishes for a constant reference and y -> 0: e_inf = -r_inf exactly. Q1 = diag(1, 0, 1, 0), "
+              "Q2 = 10, R = I.")
 
 
 # ============================================================================ DAREX

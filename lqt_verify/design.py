@@ -58,6 +58,7 @@ __all__ = [
     "steady_state",
     "Regulator",
     "regulator",
+    "paper_pinv_tracker",
     "design",
 ]
 
@@ -796,6 +797,58 @@ def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None
             dare_cross_check=reg.dare.cross_check, dare_cross_check_tol=reg.dare.cross_check_tol,
             dare_stein_condition=reg.dare.stein_condition, cond_gain=reg.dare.cond_gain)),
     )
+    for arr in (KS, M):
+        arr.setflags(write=False)
+    return Tracker(problem=problem, P=P, Kx=Kx, KQ=KQ, KS=KS, F=F, M=M, case=problem.case, certificates=certs)
+
+
+def paper_pinv_tracker(problem: TrackingProblem, *, regulator_stage: Regulator | None = None) -> Tracker:
+    """The paper's literal case 3 of (14) for r < m: :math:`M = \\operatorname{pinv}(F)`, :math:`K_S = K_Q - M`.
+
+    .. math::
+
+        \\operatorname{pinv}(F) = V_k \\Sigma_k^{-1} U_k^T, \\qquad
+        F = U \\Sigma V^T, \\quad k = \\#\\{\\sigma_i > \\tau\\}
+
+    truncated at the rank threshold τ of :func:`design`
+    (``RANK_RTOL·max(r, m)·max(σ_max(F), ‖C_r‖‖(I − φ)⁻¹B‖)``), so singular values that are round-off of an
+    exact zero are dropped instead of inverted. With rank F = r this is design()'s
+    :math:`F^T (F F^T)^{-1}`. With rank F < r — an invariant zero of (A, B, C_r) at z = 1 — the paper still
+    prescribes this law, and it exists, but :math:`F\\operatorname{pinv}(F)` is the orthogonal projector onto
+    range F, not I: (22) gives :math:`e_\\infty = (F \\operatorname{pinv}(F) - I) r_\\infty \\ne 0` for
+    :math:`r_\\infty \\notin` range F. :func:`design` raises :class:`RankDeficientFError` there; this function
+    builds the literal law so that checks can simulate what the paper prescribes (Theorem 2 for r < m).
+
+    Raises
+    ------
+    InputError
+        The problem is not of case 3 (r < m).
+    DAREError, NotStabilizingError, SingularSteadyStateError
+        As :func:`regulator` / (12).
+    """
+    from .errors import InputError
+
+    if problem.case != "under":
+        raise InputError(f"problem: expected r < m (case 3 of (14), pinv), found r = {problem.r}, m = {problem.m}")
+    reg = regulator(problem) if regulator_stage is None else regulator_stage
+    if reg.problem is not problem:
+        raise InputError("regulator_stage: expected the regulator of this problem, found one of another problem")
+    if reg.steady_state_error is not None:
+        raise reg.steady_state_error
+    A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
+    P, Kx, KQ, I_minus_phi, F = reg.P, reg.Kx, reg.KQ, reg.I_minus_phi, reg.F
+    rank, s, _ = _rank_F(F, reg.F_scale)
+    U, _, Vt = np.linalg.svd(F)
+    M = Vt[:rank].T @ np.diag(1.0 / s[:rank]) @ U[:, :rank].T
+    KS = feedforward_gain(KQ, M)
+    certs = Certificates(
+        dare_residual=dare_residual(A, B, Q, R, P), spectral_radius=reg.spectral_radius,
+        min_eig_P=float(np.linalg.eigvalsh(P)[0]), rank_F=rank, expected_rank_F=min(problem.r, problem.m),
+        cond_F=float(s[0] / s[-1]) if s[-1] > 0 else float("inf"), singular_values_F=s,
+        cond_I_minus_phi=float(np.linalg.cond(I_minus_phi)),
+        cond_I_minus_phi_equilibrated=equilibrated_condition(I_minus_phi),
+        det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
+        FM_minus_I=float(np.linalg.norm(F @ M - np.eye(problem.r), 2)))
     for arr in (KS, M):
         arr.setflags(write=False)
     return Tracker(problem=problem, P=P, Kx=Kx, KQ=KQ, KS=KS, F=F, M=M, case=problem.case, certificates=certs)

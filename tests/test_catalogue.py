@@ -30,7 +30,7 @@ from lqt_verify.variants import Variant, get_variant, variant_names
 NAMES = variant_names()
 REQUIRED = ("quadrotor", "quadrotor-kalman", "quadruple-tank", "quadruple-tank-overactuated", "cartpole-underactuated",
             "cartpole", "quadruple-tank-nmp", "double-integrator", "washout-zero-at-1", "washout-mimo", "dc-motor")
-DEGENERATE = ("washout-zero-at-1", "washout-mimo")
+DEGENERATE = ("washout-zero-at-1", "washout-mimo", "washout-overactuated")
 #: designs that succeed mathematically; darex-12 is tested separately (see test_darex_12_*)
 REGULAR = [n for n in NAMES if n not in DEGENERATE and n != "darex-12"]
 CASE_TAGS = ("square", "over", "under")
@@ -115,7 +115,7 @@ def test_washout_zero_at_one(name):
     s = np.linalg.svd(G1, compute_uv=False)
     size = np.linalg.norm(p.Cr, 2) * np.linalg.norm(np.linalg.solve(np.eye(p.n) - p.A, p.B), 2)
     assert s[-1] <= tol.RANK_RTOL * size
-    assert s[0] > tol.RANK_RTOL * size or p.m == 1  # MIMO: rank exactly 1, not 0
+    assert s[0] > tol.RANK_RTOL * size or min(p.r, p.m) == 1  # 2×2 MIMO: rank exactly 1, not 0
     with pytest.raises(RankDeficientFError):
         design(p)
 
