@@ -110,8 +110,18 @@ def _load(args):
     return get_variant(args.variant)
 
 
-def _exit_code(verdicts) -> int:
-    return EXIT_FAILED if any(v in (REFUTED, ERROR) for v in verdicts) else EXIT_OK
+def _exit_code(results) -> int:
+    """1 when a claim about this model was refuted or a check errored, else 0.
+
+    ``conditional``, ``not-reproducible`` and paper-level findings (``CheckResult.paper_level``: notation and
+    typos, model-independent) leave it at 0. Takes CheckResult objects; a bare verdict string (no kind) counts as
+    a claim about the model.
+    """
+    for r in results:
+        verdict = getattr(r, "verdict", r)
+        if verdict == ERROR or (verdict == REFUTED and not getattr(r, "paper_level", False)):
+            return EXIT_FAILED
+    return EXIT_OK
 
 
 def _table(rows: list[list[str]], header: list[str]) -> str:

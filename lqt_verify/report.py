@@ -399,7 +399,7 @@ class ReportSummary:
         if self.error:
             return ERROR
         vs = set(self.verdicts.values())
-        for v in (ERROR, "refuted", "conditional", "confirmed", "not-applicable"):
+        for v in (ERROR, "refuted", "conditional", "not-reproducible", "confirmed", "not-applicable"):
             if v in vs:
                 return v
         return "not-applicable"

@@ -2,22 +2,92 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["CONFIRMED", "REFUTED", "CONDITIONAL", "NOT_APPLICABLE", "ERROR", "VERDICTS", "Measurement",
-           "CheckResult", "to_jsonable"]
+__all__ = ["CONFIRMED", "REFUTED", "CONDITIONAL", "NOT_APPLICABLE", "NOT_REPRODUCIBLE", "ERROR", "VERDICTS",
+           "KINDS", "PAPER_LEVEL_KINDS", "CLAIM_KINDS", "register_kind", "Measurement", "CheckResult", "perturbed", "to_jsonable"]
 
 CONFIRMED = "confirmed"
 REFUTED = "refuted"
 #: the claim holds only under a condition the paper does not state (the condition is in ``reason``)
 CONDITIONAL = "conditional"
 NOT_APPLICABLE = "not-applicable"
+#: the claim is about a computation of the paper we cannot repeat (e.g. Table I: the paper's quadrotor matrices are
+#: unpublished). A stand-in model cannot refute it: its numbers are reported as information beside the paper's.
+NOT_REPRODUCIBLE = "not-reproducible"
 ERROR = "error"
-VERDICTS = (CONFIRMED, REFUTED, CONDITIONAL, NOT_APPLICABLE, ERROR)
+VERDICTS = (CONFIRMED, REFUTED, CONDITIONAL, NOT_APPLICABLE, NOT_REPRODUCIBLE, ERROR)
+
+#: What a claim is, declared with its check (``@check(..., kind=...)``): id -> meaning. A refutation of a claim of
+#: kind ``theorem`` is a false theorem, of kind ``hypothesis`` a missing hypothesis; ``notation`` findings are
+#: model-independent (paper-level, reported once; they do not make ``lqt-verify check`` exit 1).
+KINDS = {
+    "theorem": "a theorem, proof step or formula of the paper, stated for every model (refuted: a false theorem)",
+    "hypothesis": "a general claim that fails without a hypothesis the paper does not state (refuted: a missing "
+                  "hypothesis)",
+    "notation": "notation, wording or a typo: model-independent, a paper-level finding reported once",
+    "example": "a statement about the paper's own example (Section VI, Table I)",
+    "beyond": "analysis beyond the paper (a cross-check or a quantity the paper does not claim)",
+}
+#: kinds whose findings are paper-level (model-independent): never a per-model refutation
+PAPER_LEVEL_KINDS = frozenset({"notation"})
+#: check id -> kind, filled by :func:`lqt_verify.checks.check` at registration; a :class:`CheckResult` without an
+#: explicit ``kind`` takes its check's kind from here
+CLAIM_KINDS: dict[str, str] = {}
+
+
+
+def register_kind(check_id: str, kind: str) -> None:
+    """Record the kind of check ``check_id`` (called by :func:`lqt_verify.checks.check` at registration).
+
+    Raises
+    ------
+    ValueError
+        ``kind`` is not empty and not a key of :data:`KINDS`.
+    """
+    if kind and kind not in KINDS:
+        raise ValueError(f"kind of check {check_id!r}: expected one of {tuple(KINDS)}, found {kind!r}")
+    CLAIM_KINDS[check_id] = kind
+
+
+#: (check id, index of the graded measurement) to perturb, set by :func:`perturbed`
+_PERTURB: contextvars.ContextVar = contextvars.ContextVar("lqt_verify_perturb", default=None)
+
+
+@contextlib.contextmanager
+def perturbed(check_id: str, index: int):
+    """Within the block, the ``index``-th *graded* measurement that check ``check_id`` records is replaced by a
+    value on the other side of its tolerance (a passing value by a failing one and vice versa).
+
+    This is the test hook for "a measurement that cannot fail": a check builds its verdict from its graded
+    measurements (the :class:`Measurement` that :meth:`CheckResult.measure` returns, or :meth:`CheckResult.failed`),
+    so re-running it with one measurement flipped must change the verdict. Each flipped measurement carries
+    ``note`` starting with ``"PERTURBED"``.
+    """
+    token = _PERTURB.set({"check": check_id, "index": int(index), "seen": 0, "done": False})
+    try:
+        yield _PERTURB.get()
+    finally:
+        _PERTURB.reset(token)
+
+
+def _flipped(value: float, tolerance: float, relation: str, passed: bool) -> float:
+    """A value on the other side of ``tolerance`` from ``value`` (failing if it passed, passing if it failed)."""
+    t = float(tolerance)
+    big = max(abs(t), abs(float(value)) if np.isfinite(value) else 0.0) or 1.0
+    if relation in ("<=", "<"):
+        if passed:
+            return t + 10 * big
+        return t - 0.5 * abs(t) - (1.0 if (relation == "<" and t == 0) else 0.0)
+    if passed:
+        return t - 10 * big
+    return t + 0.5 * abs(t) + (1.0 if (relation == ">" and t == 0) else 0.0)
 
 
 @dataclass(frozen=True)
@@ -67,13 +137,31 @@ class CheckResult:
     details: dict[str, Any] = field(default_factory=dict)
     """extra data for reports (tables, series for plots); JSON-serializable after :func:`to_jsonable`"""
     seconds: float = 0.0
+    kind: str = ""
+    """what the claim is (a key of :data:`KINDS`); default: the kind its check was registered with"""
 
     def __post_init__(self):
         if self.verdict not in VERDICTS:
             raise ValueError(f"verdict: expected one of {VERDICTS}, found {self.verdict!r}")
+        if not self.kind:
+            self.kind = CLAIM_KINDS.get(self.id, "")
+        if self.kind and self.kind not in KINDS:
+            raise ValueError(f"kind: expected one of {tuple(KINDS)}, found {self.kind!r}")
+
+    @property
+    def paper_level(self) -> bool:
+        """True for a model-independent (paper-level) finding: never a per-model refutation."""
+        return self.kind in PAPER_LEVEL_KINDS
 
     def measure(self, name, value, tolerance=None, relation="<=", note="") -> Measurement:
         m = Measurement(name, float(value) if np.isscalar(value) else value, tolerance, relation, note)
+        pert = _PERTURB.get()
+        if pert is not None and pert["check"] == self.id and m.passed is not None:
+            if pert["seen"] == pert["index"]:
+                m = Measurement(name, _flipped(m.value, m.tolerance, relation, bool(m.passed)), tolerance, relation,
+                                "PERTURBED " + note)
+                pert["done"] = True
+            pert["seen"] += 1
         self.measurements.append(m)
         return m
 
@@ -89,7 +177,8 @@ class CheckResult:
         return {"id": self.id, "claim": self.claim, "equations": self.equations, "verdict": self.verdict,
                 "variant": self.variant, "reason": self.reason,
                 "measurements": [m.as_dict() for m in self.measurements],
-                "details": to_jsonable(self.details), "seconds": self.seconds}
+                "details": to_jsonable(self.details), "seconds": self.seconds, "kind": self.kind,
+                "paper_level": self.paper_level}
 
 
 def to_jsonable(obj):

@@ -15,7 +15,7 @@ import pytest
 from lqt_verify import tolerances as tol
 from lqt_verify.checks import check_ids
 from lqt_verify.errors import NumericalError
-from lqt_verify.results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
+from lqt_verify.results import CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED
 
 from _results import model_names, results, variant
 
@@ -28,7 +28,12 @@ CHECKS = check_ids()
 def test_verdict_is_backed_by_numbers(name, check_id):
     res = results(name)[check_id]
     assert res.verdict != ERROR, f"{name}/{check_id}: {res.reason}"
-    if res.verdict in (CONFIRMED, REFUTED, CONDITIONAL):
+    assert res.kind in KINDS, f"{check_id}: kind {res.kind!r} not declared"
+    if res.verdict == CONFIRMED and res.details.get("by_identity"):
+        # a claim that holds by an algebraic identity: stated in the reason, every measurement information only
+        assert res.details["by_identity"] in res.reason
+        assert all(m.passed is None for m in res.measurements), res.measurements
+    elif res.verdict in (CONFIRMED, REFUTED, CONDITIONAL):
         graded = [m for m in res.measurements if m.passed is not None]
         assert graded, f"{name}/{check_id}: a {res.verdict} verdict without a single graded measurement"
         for m in graded:
@@ -36,7 +41,7 @@ def test_verdict_is_backed_by_numbers(name, check_id):
     if res.verdict == CONFIRMED:
         failed = [m.name for m in res.measurements if m.passed is False]
         assert not failed, f"{name}/{check_id} confirmed although {failed} failed"
-    if res.verdict in (REFUTED, NOT_APPLICABLE, CONDITIONAL):
+    if res.verdict in (REFUTED, NOT_APPLICABLE, CONDITIONAL, NOT_REPRODUCIBLE):
         assert res.reason, f"{name}/{check_id}: {res.verdict} needs a reason"
     if res.verdict == REFUTED:
         assert any(m.passed is False for m in res.measurements), (
@@ -106,11 +111,12 @@ def test_theorem2_verdict(name):
         assert v.problem.r <= v.problem.m and res.verdict == REFUTED
 
 
-@pytest.mark.parametrize("check_id", ["thm1_stability", "extrapolation_constant", "thm3_separation"])
+# thm3_separation is conditional (linear estimator (24) only): predicted in tests/test_separation_nonlinear.py
+@pytest.mark.parametrize("check_id", ["thm1_stability", "extrapolation_constant"])
 @pytest.mark.parametrize("name", VARIANTS)
 def test_true_theorems_confirmed_where_the_tracker_exists(name, check_id):
     res = results(name)[check_id]
-    if not _design_exists(name) or (check_id == "thm3_separation" and variant(name).estimator is None):
+    if not _design_exists(name):
         assert res.verdict == NOT_APPLICABLE
     else:
         assert res.verdict == CONFIRMED, res.reason
@@ -118,17 +124,20 @@ def test_true_theorems_confirmed_where_the_tracker_exists(name, check_id):
 
 @pytest.mark.parametrize("name", VARIANTS)
 def test_ramp_error_matches_independent_simulation(name):
-    """Simulate law (15) on a ramp with python-control's forced_response and compare the verdict."""
+    """Simulate law (15) on a ramp with python-control's forced_response: the paper's "well tracked" (a bounded
+    error) is confirmed when the simulated error stops growing; the lag the check reports equals the simulated
+    one; r > m is not applicable (the paper calls it unsolvable)."""
     res = results(name)["ramp_error"]
-    if not _design_exists(name):
-        assert res.verdict == NOT_APPLICABLE
+    v = variant(name)
+    p = v.problem
+    if not _design_exists(name) or p.r > p.m:
+        assert res.verdict == NOT_APPLICABLE, res.reason
         return
     from lqt_verify import design
 
-    v = variant(name)
-    p = v.problem
     tr = design(p)
-    K = max(v.horizon, 50)
+    rho = float(np.max(np.abs(_independent(name)["poles"])))
+    K = max(v.horizon, 50, int(np.ceil(2 * np.log(1e-12) / np.log(rho))) if 0 < rho < 1 else 50)
     b = v.r_const / K
     k = np.arange(K + 3)
     r = b[None, :] * k[:, None]
@@ -138,17 +147,22 @@ def test_ramp_error_matches_independent_simulation(name):
     U = np.hstack([r[1:K + 2], r[2:K + 3], r[:K + 1]]).T
     out = control.forced_response(sys, T=np.arange(K + 1), U=U, X0=v.x0)
     e = np.atleast_2d(out.outputs)
-    tail = e[:, int(0.8 * K):]
-    zero = np.max(np.abs(tail)) <= tol.STEADY_STATE_RTOL * 1e2 * np.linalg.norm(b)
-    assert res.verdict == (CONFIRMED if zero else REFUTED), np.max(np.abs(tail))
+    k0 = int(0.8 * K)
+    growth = np.linalg.norm(e[:, K] - e[:, k0]) / ((K - k0) * np.linalg.norm(b))
+    bounded = growth <= 1e-6
+    assert res.verdict == (CONFIRMED if bounded else REFUTED), growth
+    lag = np.linalg.norm(e[:, K]) / np.linalg.norm(b)
+    assert res.details["ramp_lag_samples"] == pytest.approx(lag, rel=1e-6, abs=1e-6)
 
 
-def test_table1_runs_on_the_paper_model_only():
+def test_table1_is_not_reproducible_on_a_stand_in():
+    """A stand-in model cannot refute (or confirm) the paper's own simulation of Table I."""
     for name in VARIANTS:
         res = results(name)["table1"]
         if "paper" in variant(name).references:
-            assert res.verdict in (CONFIRMED, REFUTED)
+            assert res.verdict == NOT_REPRODUCIBLE, res.reason
             assert res.details["tables"][0]["rows"], "Table I comparison is empty"
+            assert all(m.passed is None for m in res.measurements), "a stand-in's number was graded"
         else:
             assert res.verdict == NOT_APPLICABLE
 
@@ -181,8 +195,8 @@ def _has_smooth_reference(name) -> bool:
 def test_literal_cost_verdict_matches_an_independent_rowspace_test(name):
     """(8) is bounded below iff [q; s] ∈ rowspace [A − I, B] (and e∞ = 0); computed here by lstsq."""
     res = results(name)["literal_cost_8"]
-    if not _design_exists(name):
-        assert res.verdict == NOT_APPLICABLE
+    if not _design_exists(name) or variant(name).problem.r > variant(name).problem.m:
+        assert res.verdict == NOT_APPLICABLE  # r > m: the paper calls the problem unsolvable
         return
     from lqt_verify import design, steady_state
 
@@ -205,6 +219,28 @@ def test_literal_cost_verdict_matches_an_independent_rowspace_test(name):
                                           + np.linalg.norm(p.R, 2) * np.linalg.norm(u_inf), 1e-300)
     bounded = resid <= tol.ROWSPACE_RTOL
     assert res.verdict == (CONFIRMED if bounded else REFUTED), resid
+    if bounded:  # the reason must say when it holds only because the linear terms vanish
+        trivial = np.linalg.norm(g) <= 1e-10 * max(np.linalg.norm(p.Q, 2) * np.linalg.norm(x_inf), 1.0)
+        assert ("only because" in res.reason) == bool(trivial), res.reason
+    else:  # the gain per step relative to J_c, and whether it matters in practice
+        assert "per step" in res.reason and "in practice" in res.reason, res.reason
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_literal_cost_finite_matches_an_independent_steady_state(name):
+    """(8) is finite along (15) iff its summand vanishes at the steady state, i.e. C_r x∞ = r∞ is reachable:
+    predicted from the Rosenbrock system [[A − I, B], [C_r, 0]][x; u] = [0; r∞] by lstsq (r ≤ m)."""
+    res = results(name)["literal_cost_8_finite"]
+    p = variant(name).problem
+    if not _design_exists(name) or p.r > p.m:
+        assert res.verdict == NOT_APPLICABLE
+        return
+    r_inf = variant(name).r_const
+    M = np.block([[p.A - np.eye(p.n), p.B], [p.Cr, np.zeros((p.r, p.m))]])
+    rhs = np.concatenate([np.zeros(p.n), r_inf])
+    sol = np.linalg.lstsq(M, rhs, rcond=None)[0]
+    exact = np.linalg.norm(M @ sol - rhs) <= 1e-8 * max(np.linalg.norm(r_inf), 1.0)
+    assert res.verdict == (CONFIRMED if exact else REFUTED), res.reason
 
 
 @pytest.mark.parametrize("name", VARIANTS)

@@ -35,7 +35,7 @@ def riccati_value_iteration(A, B, Q, R, *, rtol: float = tol.VALUE_ITERATION_STO
 
 
 @check("dare_certificate", claim="P of (9) solves the DARE and is the limit of the finite-horizon recursion (7); "
-       "P is positive semidefinite.", equations="(7), (9)", needs="partial")
+       "P is positive semidefinite.", equations="(7), (9)", needs="partial", kind="theorem")
 def dare_certificate(variant, res, d):
     p = variant.problem
     resid = dare_residual(p.A, p.B, p.Q, p.R, d.P)
@@ -61,7 +61,7 @@ def dare_certificate(variant, res, d):
 
 
 @check("closed_loop_stable", claim="The LQ state feedback places all closed-loop poles of φ = A − B·Kx strictly "
-       "inside the unit circle.", equations="(9), (12)", needs="partial")
+       "inside the unit circle.", equations="(9), (12)", needs="partial", kind="theorem")
 def closed_loop_stable(variant, res, d):
     p = variant.problem
     eig = np.linalg.eigvals(d.phi)
@@ -85,7 +85,7 @@ def closed_loop_stable(variant, res, d):
 
 
 @check("eq12_nonsingular", claim="det(I − A + B·Kx) ≠ 0, so the steady state (11) exists; it equals the "
-       "closed-loop characteristic polynomial at z = 1.", equations="(11), (12)", needs="partial")
+       "closed-loop characteristic polynomial at z = 1.", equations="(11), (12)", needs="partial", kind="theorem")
 def eq12_nonsingular(variant, res, d):
     p = variant.problem
     lam = np.linalg.eigvals(d.phi)
@@ -134,7 +134,7 @@ def rosenbrock_rank_at_one(problem) -> tuple[int, np.ndarray]:
 
 
 @check("rank_F", claim="rank(F) = min(r, m) for F = C_r (I − A + B·Kx)^-1 B (Section IV, after (14)).",
-       equations="(14)", needs="partial")
+       equations="(14)", needs="partial", kind="hypothesis")
 def rank_F(variant, res, d):
     p = variant.problem
     if d.F is None:
@@ -143,23 +143,60 @@ def rank_F(variant, res, d):
         return res
     rank, s, thresh = d.rank_F()
     expected = min(p.r, p.m)
-    res.measure("rank(F)", rank, expected, ">=", note=f"expected min(r, m) = {expected}; singular-value "
-                f"threshold {thresh:.3g}")
+    m_rank = res.measure("rank(F)", rank, expected, ">=", note=f"expected min(r, m) = {expected}; singular-value "
+                         f"threshold {thresh:.3g}")
     res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">",
                 note="relative to the size F would have without cancellation")
     rk_rb, s_rb = rosenbrock_rank_at_one(p)
     res.measure("rank([[A − I, B], [C_r, 0]]) − n (independent)", rk_rb - p.n, relation="info",
                 note="should equal rank F: an invariant zero at z = 1 lowers both")
-    res.measure("rank F − (rank Rosenbrock − n)", abs(rank - (rk_rb - p.n)), 0, "<=")
+    m_cons = res.measure("rank F − (rank Rosenbrock − n)", abs(rank - (rk_rb - p.n)), 0, "<=")
     res.details["singular_values_F"] = s.tolist()
-    if abs(rank - (rk_rb - p.n)) != 0:
+    if m_cons.passed is False:
         res.verdict = ERROR
         res.reason = "rank F and the Rosenbrock rank test disagree: our analysis is inconsistent"
-    elif rank == expected:
+    elif m_rank.passed and res.all_passed():
         res.verdict = CONFIRMED
     else:
         res.verdict = REFUTED
         res.reason = (f"rank F = {rank} < min(r, m) = {expected} (σ(F) = {np.array2string(s, precision=3)}): "
                       "(A, B, C_r) has an invariant zero at z = 1 (the Rosenbrock matrix at z = 1 loses rank too), "
                       "so the claim rank F = min(r, m) is false in general")
+    return res
+
+
+@check("eq9_KQ_notation", claim="(9) as printed: K_Q = R^-1 Bᵀ [I + P B R^-1 Bᵀ]^-1 Q Cᵀ (C Cᵀ)^-1, with C the "
+       "measured-output matrix of (1) (the finite-horizon (7) writes C_r).", equations="(1), (7), (9)",
+       needs="partial", kind="notation")
+def eq9_KQ_notation(variant, res, d):
+    """A typo finding, model-independent: evidence on a model whose measured outputs C differ from the tracked
+    C_r. Graded: the rows of C against the rows of C_r (K_Q r_(k+1) needs an m × r gain), and — when the shapes
+    agree — the printed K_Q against the one with C_r."""
+    p = variant.problem
+    if p.C is None:
+        res.verdict = NOT_APPLICABLE
+        res.reason = "the model has no measured-output matrix C of (1): (9) as printed cannot be evaluated"
+        return res
+    pC = p.C.shape[0]
+    m_rows = res.measure("|rows of C − rows of C_r| (K_Q r_(k+1) needs m × r)", abs(pC - p.r), 0, "<=",
+                         note=f"C is {pC} × {p.n}, C_r is {p.r} × {p.n}: with C, K_Q is {p.m} × {pC}")
+    if m_rows.passed:
+        G = p.C @ p.C.T
+        cond = float(np.linalg.cond(G))
+        m_cond = res.measure("1 / cond(C Cᵀ)", 1.0 / cond, 1 / tol.MAX_CONDITION, ">",
+                             note="(C Cᵀ)^-1 of (9) must exist")
+        if m_cond.passed:
+            RB = np.linalg.solve(p.R + p.B.T @ d.P @ p.B, p.B.T)  # R^-1Bᵀ[I + PBR^-1Bᵀ]^-1, stable form
+            KQ_C = RB @ p.Q @ p.C.T @ np.linalg.inv(G)
+            KQ_Cr = RB @ p.Q @ p.Cr.T @ np.linalg.inv(p.Cr @ p.Cr.T)
+            res.measure("‖K_Q(C) − K_Q(C_r)‖ / ‖K_Q(C_r)‖", tol.rel_diff(KQ_C, KQ_Cr), tol.FORMULA_RTOL,
+                        note="(9) with C against (9) with C_r, both in the stable form (R + BᵀPB)^-1 Bᵀ")
+    if res.all_passed():
+        res.verdict = CONFIRMED
+        res.reason = "on this model C and C_r give the same K_Q: the typo of (9) is harmless here"
+    else:
+        res.verdict = REFUTED
+        res.reason = ("(9) must read C_r, not C: " + "; ".join(f"{m.name} = {m.value:.3g} (tolerance {m.relation} "
+                                                            f"{m.tolerance:.3g})" for m in res.failed())
+                      + " — a typo of the paper (model-independent), not a property of this model")
     return res

@@ -10,34 +10,68 @@ import math
 
 import numpy as np
 
-from .. import qp
+from .. import solvers as qp
 from ..design import steady_state
 from .. import tolerances as tol
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from . import check
 
-__all__ = ["ih_vs_centered_qp", "literal_cost_8", "preview_optimality_gap", "centered_horizons",
-           "PREVIEW_QP_MAX_STEPS"]
+__all__ = ["ih_vs_centered_qp", "literal_cost_8", "literal_cost_8_finite", "preview_optimality_gap",
+           "centered_horizons", "reachability_index", "PREVIEW_QP_MAX_STEPS"]
 
 #: longest horizon of the centered ladder (keeps each check ≲ 1 s on a 10-state model)
 _CENTERED_N_CAP = 800
 #: the reference samples used by the full-preview QP are capped at this many steps
 PREVIEW_QP_MAX_STEPS = 300
 _EARLY = 10
+#: longest simulation of law (15) for literal_cost_8_finite
+_LAW_STEPS_CAP = 200_000
 
 
-def centered_horizons(rho: float, *, cap: int = _CENTERED_N_CAP) -> tuple[tuple[int, ...], bool]:
+def reachability_index(A, B) -> int | None:
+    """The smallest k with rank [B, AB, …, A^(k−1)B] = n, or None when (A, B) is not controllable.
+
+    A terminal equality x_N = x∞ can be met from every x_0 only for N ≥ this index. Computed with an
+    orthonormal block-Krylov basis: each new block A·U (U the directions found last) is orthogonalized twice
+    against the basis, and a direction counts when what remains of a unit column exceeds ``RANK_RTOL·n``.
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    basis = np.zeros((n, 0))
+    V = np.asarray(B, dtype=float)
+    for k in range(1, n + 1):
+        norms = np.linalg.norm(V, axis=0)
+        V = V[:, norms > 0] / norms[norms > 0]
+        for _ in range(2):
+            V = V - basis @ (basis.T @ V)
+        if V.size == 0:
+            return None
+        U, sv, _ = np.linalg.svd(V, full_matrices=False)
+        new = U[:, sv > tol.RANK_RTOL * n]
+        if new.shape[1] == 0:
+            return None
+        basis = np.hstack([basis, new])
+        if basis.shape[1] >= n:
+            return k
+        V = A @ new
+    return None
+
+
+def centered_horizons(rho: float, *, cap: int = _CENTERED_N_CAP, min_horizon: int = 5
+                      ) -> tuple[tuple[int, ...], bool]:
     """Ladder of horizons for the centered check from the closed-loop spectral radius ρ.
 
     The effect of the terminal constraint on the early inputs decays like ρ^N, so the largest N is
-    the one with ρ^N ≤ 1e-3·QP_RTOL (at least 40, at most ``cap``); the ladder is N/8, N/4, N/2, N.
-    Returns (horizons, capped).
+    the one with ρ^N ≤ 1e-3·QP_RTOL (at least 40, at most ``cap``); the ladder is N/8, N/4, N/2, N, each at
+    least ``min_horizon`` (the reachability index of (A, B), :func:`reachability_index`: a shorter N makes the
+    terminal equality x_N = x∞ infeasible). Returns (horizons, capped).
     """
     target = 1e-3 * tol.QP_RTOL
     need = 40 if rho <= 0 else int(math.ceil(math.log(target) / math.log(rho))) if rho < 1 else cap + 1
     capped = need > cap
-    Nmax = min(max(need, 40), cap)
-    hs = tuple(sorted({max(5, Nmax // 8), max(5, Nmax // 4), max(5, Nmax // 2), Nmax}))
+    lo = max(5, int(min_horizon))
+    Nmax = max(min(max(need, 40), cap), lo)
+    hs = tuple(sorted({max(lo, Nmax // 8), max(lo, Nmax // 4), max(lo, Nmax // 2), Nmax}))
     return hs, capped
 
 
@@ -78,11 +112,18 @@ def _confirm_or_error(res) -> None:
 
 @check("ih_vs_centered_qp", claim="For a constant reference, law (15) is the LQ-optimal controller about its "
        "steady state: u_k = u∞ − Kx(x_k − x∞) minimizes the centered cost (Clarabel QP).",
-       equations="(9), (15), (21)", needs="tracker")
+       equations="(9), (15), (21)", needs="tracker", kind="beyond")
 def ih_vs_centered_qp(variant, res, t):
     p = variant.problem
     r_inf, x0 = variant.r_const, variant.x0
-    hs, capped = centered_horizons(float(t.certificates.spectral_radius))
+    index = reachability_index(p.A, p.B)
+    if index is None:
+        res.verdict = NOT_APPLICABLE
+        res.reason = ("(A, B) is not controllable (only stabilizable): the terminal equality x_N = x∞ of the centered "
+                      "QP ladder is infeasible from a general x_0")
+        return res
+    hs, capped = centered_horizons(float(t.certificates.spectral_radius), min_horizon=index)
+    res.measure("reachability index of (A, B) (shortest feasible N for x_N = x∞)", index, relation="info")
     ag = qp.centered_agreement(p, t, r_inf, x0, hs, early=_EARLY, terminal="equality")
     Nc = min(50, hs[-1])
     agc = qp.centered_agreement(p, t, r_inf, x0, (Nc,), early=_EARLY, terminal="cost")
@@ -145,30 +186,51 @@ def ih_vs_centered_qp(variant, res, t):
     return res
 
 
-@check("literal_cost_8", claim="Law (15) makes the centralized cost (8) finite and is its minimizer.",
-       equations="(8), Section IV", needs="tracker")
+def _gain_text(slope: float, Jc_law: float, horizon: int) -> str:
+    """The gain per step of a trajectory below law (15) on (8), relative to J_c(law), in words."""
+    rel = abs(slope) / max(abs(Jc_law), np.finfo(float).tiny)
+    over = rel * horizon
+    practical = ("negligible in practice" if over <= tol.LITERAL_GAIN_NEGLIGIBLE else "not negligible in practice")
+    return (f"the gain per step is {slope:.3g} against J_c(law) = {Jc_law:.6g}, i.e. {rel:.2g}·J_c per step and "
+            f"{over:.2g}·J_c over the model's horizon K = {horizon}: refuted, and {practical}")
+
+
+@check("literal_cost_8", claim="Section IV: law (15) minimizes the centralized cost (8) ('the centralized cost "
+       "functional (8) with the resulting control law (15) will be finite and so, the solution optimal').",
+       equations="(8), Section IV", needs="tracker", kind="theorem")
 def literal_cost_8(variant, res, t):
+    """Refuted when [q; s] = [Q(x∞ − x̃∞); R u∞] lies outside the row space of [A − I, B]: the linear terms of the
+    summand of (8) then do not telescope and J_c(N) decreases without bound along a slow drift between steady
+    states (the QP ladder shows it). The reason gives the gain per step relative to J_c, so "refuted" and
+    "negligible in practice" can both be said."""
     p = variant.problem
+    if p.r > p.m:
+        res.verdict = NOT_APPLICABLE
+        res.reason = (f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable; (8) is infinite along (15) there "
+                      "(its summand tends to ½e∞ᵀQ2e∞ ≠ 0, see literal_cost_8_finite's reason), so 'minimizes' has no "
+                      "meaning")
+        return res
     r_inf, x0 = variant.r_const, variant.x0
     cond = qp.literal_cost_condition(p, t, r_inf)
     L = qp.literal_cost_ladder(p, t, r_inf, x0)
     dN = L.horizons[-1] - L.horizons[-2]
     slope_tol = tol.SLOPE_RTOL * (abs(cond.predicted_slope) + L.cost_tolerance / dN)
     slope_err = abs(L.slopes[-1] - cond.predicted_slope)
-    res.measure("row-space residual of [q; s] against [A − I, B] (relative)", cond.residual, cond.tolerance,
-                note="≤ tolerance ⇔ the linear terms of ℓ telescope ⇔ (8) is bounded below")
-    res.measure("ℓ(x∞, u∞) = ½e∞ᵀQ2e∞", cond.ell_inf, cond.ell_tolerance,
-                note="the summand of (8) at the law's own steady state; non-zero ⇒ J_c(law) = ∞")
+    m_row = res.measure("row-space residual of [q; s] against [A − I, B] (relative)", cond.residual, cond.tolerance,
+                        note="≤ tolerance ⇔ the linear terms of ℓ telescope ⇔ (8) is bounded below")
+    res.measure("ℓ(x∞, u∞) = ½e∞ᵀQ2e∞", cond.ell_inf, relation="info",
+                note="0 for r ≤ m (graded by literal_cost_8_finite)")
     res.measure("predicted slope of J_c(N) (best steady state)", cond.predicted_slope, relation="info")
     res.measure(f"measured slope (J_c({L.horizons[-1]}) − J_c({L.horizons[-2]}))/{dN}", L.slopes[-1],
                 relation="info")
-    res.measure("|measured − predicted slope|", slope_err, slope_tol)
+    m_slope = res.measure("|measured − predicted slope|", slope_err, slope_tol,
+                          note="the analysis and the QP ladder agree (a failure is an error of the suite)")
     res.measure("J_c(law (15))", L.Jc_law, relation="info", note=f"law simulated {L.law_steps} steps; last "
                 f"summand {L.law_summand_limit:.3g}, tail bound {L.law_tail_bound:.3g}")
     res.measure(f"J_c(N = {L.horizons[-1]}) of the QP", L.Jc_qp[-1], relation="info")
     res.measure("cost tolerance", L.cost_tolerance, relation="info")
     m_primal = res.measure("max primal residual (ours)", max(r.primal_residual for r in L.results), tol.QP_RTOL)
-    predicted = cond.predicted_verdict
+    predicted = "bounded-optimal" if m_row.passed else "unbounded"
     table_rows = []
     for N, J, Jp, d, r in zip(L.horizons, L.Jc_qp, L.Jc_law_partial, L.du_early, L.results):
         ref_val = L.Jc_law if math.isfinite(L.Jc_law) else Jp
@@ -182,7 +244,7 @@ def literal_cost_8(variant, res, t):
         "columns": ["quantity", "value"],
         "rows": [["row-space residual", cond.residual], ["tolerance", cond.tolerance],
                  ["ℓ(x∞, u∞)", cond.ell_inf], ["predicted slope", cond.predicted_slope],
-                 ["predicted verdict", predicted], ["numerical verdict", L.verdict]]}]
+                 ["predicted verdict", cond.predicted_verdict], ["numerical verdict", L.verdict]]}]
     series = {"J_c(N) of the QP": L.Jc_qp.tolist()}
     if math.isfinite(L.Jc_law):
         series["J_c(law (15))"] = [L.Jc_law] * len(L.horizons)
@@ -191,53 +253,92 @@ def literal_cost_8(variant, res, t):
     res.details["plots"] = [{"title": "Literal centralized cost (8) vs horizon", "kind": "line",
                              "x": list(L.horizons), "series": series, "xlabel": "N", "ylabel": "J_c"}]
     res.details["condition"] = {"residual": cond.residual, "tolerance": cond.tolerance, "ell_inf": cond.ell_inf,
-                                "predicted_slope": cond.predicted_slope, "predicted_verdict": predicted,
+                                "predicted_slope": cond.predicted_slope, "predicted_verdict": cond.predicted_verdict,
                                 "best_steady_state_x": cond.best_steady_state[0].tolist(),
                                 "best_steady_state_u": cond.best_steady_state[1].tolist()}
     if _accuracy_error(res, [m_primal]):
         return res
-    if L.verdict != predicted or slope_err > slope_tol:
+    if L.verdict != predicted or m_slope.passed is False:
         res.verdict = ERROR
-        res.reason = (f"analysis and numbers disagree: analytic condition predicts {predicted!r} (residual "
-                      f"{cond.residual:.3g}, ℓ∞ = {cond.ell_inf:.3g}, slope {cond.predicted_slope:.6g}) but the "
-                      f"ladder gives {L.verdict!r} (slope {L.slopes[-1]:.6g}, J_c(N_max) = {L.Jc_qp[-1]:.10g}, "
-                      f"J_c(law) = {L.Jc_law:.10g})")
+        res.reason = (f"analysis and numbers disagree: the analytic condition predicts {predicted!r} (residual "
+                      f"{cond.residual:.3g}, slope {cond.predicted_slope:.6g}) but the ladder gives {L.verdict!r} "
+                      f"(slope {L.slopes[-1]:.6g}, J_c(N_max) = {L.Jc_qp[-1]:.10g}, J_c(law) = {L.Jc_law:.10g})")
         return res
-    if L.verdict == "bounded-optimal":
+    if predicted == "bounded-optimal":
         res.verdict = CONFIRMED
+        qs = float(np.linalg.norm(np.concatenate([cond.q, cond.s])))
+        trivial = qs <= tol.ROUNDOFF_RTOL * max(cond.scale, np.finfo(float).tiny)
+        why = ("; it holds here only because the linear terms vanish: u∞ = 0 and ȳ∞ = C̄x∞ = 0 (Q1ȳ∞ = 0, Ru∞ = 0, "
+               "‖[q; s]‖ = {:.2g}), a property of this model and reference, not evidence for the general claim"
+               .format(qs) if trivial else "")
         res.reason = (f"(8) is bounded (row-space residual {cond.residual:.2e}): J_c(N) → J_c(law) = "
                       f"{L.Jc_law:.10g} (|J_c({L.horizons[-1]}) − J_c(law)| = {abs(L.Jc_qp[-1] - L.Jc_law):.2e}) "
-                      f"and the QP controls converge to (15) ({L.du_early[-1]:.2e})")
-    elif L.verdict == "unbounded":
+                      f"and the QP controls converge to (15) ({L.du_early[-1]:.2e})" + why)
+        res.details["holds_trivially"] = bool(trivial)
+    else:
         ce = L.counterexample
         res.verdict = REFUTED
         res.reason = (f"J_c(N) decreases without bound: slope {L.slopes[-1]:.6g} per step (predicted "
                       f"{cond.predicted_slope:.6g} by the best steady state); counterexample trajectory with "
                       f"J_c = {ce.cost:.10g} < J_c(law) = {L.Jc_law:.10g} (N = {ce.N}, x_N = x∞). The linear terms "
-                      f"of ℓ do not telescope: row-space residual {cond.residual:.3g} > {cond.tolerance:.0e}")
-    else:  # law-infinite
-        lim = float(L.Jc_law_partial[-1] - L.Jc_law_partial[-2]) / dN
-        m_lim = res.measure("law summand limit vs ℓ(x∞, u∞): relative difference",
-                            abs(L.law_summand_limit - cond.ell_inf) / max(cond.ell_inf, np.finfo(float).tiny),
-                            tol.STEADY_STATE_RTOL)
-        if m_lim.passed is False:
-            res.verdict = ERROR
-            res.reason = ("analysis and numbers disagree: the summand of (8) along law (15) does not tend to "
-                          "the analytic ℓ(x∞, u∞): " + _describe([m_lim]))
-            return res
-        res.verdict = REFUTED
-        res.reason = (f"(8) is infinite along law (15): its summand tends to ½e∞ᵀQ2e∞ = {cond.ell_inf:.6g} ≠ 0 "
-                      f"(measured {L.law_summand_limit:.6g}; partial sums grow by {lim:.6g} per step) because "
-                      f"e∞ ≠ 0 for r > m (23). The QP ladder's slope is {L.slopes[-1]:.6g} (predicted "
-                      f"{cond.predicted_slope:.6g})")
+                      f"of ℓ do not telescope: row-space residual {cond.residual:.3g} > {cond.tolerance:.0e}. "
+                      + _gain_text(cond.predicted_slope, L.Jc_law, variant.horizon))
     _confirm_or_error(res)
+    return res
+
+
+@check("literal_cost_8_finite", claim="Section IV: 'the centralized cost functional (8) with the resulting control "
+       "law (15) will be finite' (for r ≤ m, where the paper solves the problem).", equations="(8), (15)",
+       needs="tracker", kind="theorem")
+def literal_cost_8_finite(variant, res, t):
+    """Simulate law (15) on the constant reference until ρ^K is far below round-off and sum the summand ℓ_k of
+    (8) (:func:`lqt_verify.costs.centralized_stage_costs`, no QP): graded are the last summand (it must vanish,
+    i.e. e∞ = 0) and the geometric bound on the neglected tail."""
+    from ..costs import centralized_stage_costs
+    from ..references import constant
+    from ..simulation import simulate
+
+    p = variant.problem
+    if p.r > p.m:
+        res.verdict = NOT_APPLICABLE
+        res.reason = (f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable; there e∞ ≠ 0 (23) and the "
+                      "summand of (8) tends to ½e∞ᵀQ2e∞, so (8) is infinite, as the paper's own analysis implies")
+        return res
+    r_inf, x0 = variant.r_const, variant.x0
+    rho = float(t.certificates.spectral_radius)
+    K = max(variant.horizon, 10)
+    if 0 < rho < 1:
+        K = max(K, int(math.ceil(math.log(tol.ROUNDOFF_RTOL * 1e-6) / math.log(rho))))
+    K = min(K, _LAW_STEPS_CAP)
+    x_inf, u_inf = steady_state(t, r_inf)
+    law = simulate(p, t, constant(K + 1, r_inf, r=p.r), x0, law="preview")
+    ell = centralized_stage_costs(p, law.x, law.u, r_inf, x_inf, u_inf)
+    xt = p.reference_state(r_inf)
+    scale = (np.linalg.norm(p.Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
+             + np.linalg.norm(p.R, 2) * float(np.linalg.norm(u_inf)) ** 2 + abs(float(ell[0])))
+    scale = max(float(scale), np.finfo(float).tiny)
+    Jc = float(np.sum(ell[:-1]))  # the last summand (driven by the held r_(K+1)) is graded, not summed
+    last = float(abs(ell[-2]))
+    tail = last * rho / (1 - rho) if rho < 1 else float("inf")
+    res.measure(f"|ℓ_K| / scale: summand of (8) along (15) at K = {K - 1}", last / scale, tol.ROUNDOFF_RTOL,
+                note="must vanish for a finite sum (it tends to ½e∞ᵀQ2e∞)")
+    res.measure("geometric tail bound |ℓ_K|·ρ/(1 − ρ) / (|J_c| + scale)", tail / (abs(Jc) + scale), tol.ROUNDOFF_RTOL,
+                note=f"ρ(φ) = {rho:.6g}: the neglected rest of the sum")
+    res.measure("J_c(law (15)) = Σ_k ℓ_k", Jc, relation="info")
+    res.verdict = CONFIRMED if res.all_passed() else REFUTED
+    res.reason = (f"(8) along (15) sums to J_c = {Jc:.10g}: the summand decays geometrically (ρ = {rho:.4g})"
+                  if res.verdict == CONFIRMED else
+                  "the summand of (8) along (15) does not vanish: " + _describe(res.failed()))
     return res
 
 
 @check("preview_optimality_gap", claim="Section VI: law (17) gives the same good tracking performance as the "
        "preview law (15) for smooth signals; both compared with the full-preview optimum of (5).",
-       equations="(5), (7), (15), (17)", needs="tracker")
+       equations="(5), (7), (15), (17)", needs="tracker", kind="beyond")
 def preview_optimality_gap(variant, res, t):
+    """A constant reference (where (15) = (17) by identity) is compared but never counted as evidence for
+    smooth signals. Costs are compared by differences relative to the largest of them, so an optimum of 0
+    (x_0 at rest on a zero reference) is no division by zero; where every cost is 0 there is nothing to compare."""
     refs = dict(variant.references)
     if not refs:
         res.verdict = NOT_APPLICABLE
@@ -248,26 +349,40 @@ def preview_optimality_gap(variant, res, t):
     for name, ref in refs.items():
         ref = np.asarray(ref, dtype=float)[:PREVIEW_QP_MAX_STEPS + 1]
         g = qp.optimality_gap(p, t, ref, variant.x0)
-        smooth = g.extrapolation_error <= tol.SMOOTH_EXTRAPOLATION_RTOL
-        r1715 = g.J_extrapolation / max(abs(g.J_preview), np.finfo(float).tiny)
-        res.measure(f"[{name}] |J_QP − J_(7)| / J", g.cost_rel_diff, tol.QP_RTOL)
-        res.measure(f"[{name}] max|u_QP − u_(7)| / max|u|", g.du_max, tol.QP_RTOL)
-        res.measure(f"[{name}] J_(15)/J_opt", g.ratio_preview, 1 - tol.QP_RTOL, ">=",
-                    note="a causal law cannot beat the optimum")
-        res.measure(f"[{name}] J_(17)/J_opt", g.ratio_extrapolation, 1 - tol.QP_RTOL, ">=")
+        varies = bool(np.ptp(ref, axis=0).max() > 0)
+        smooth = varies and g.extrapolation_error <= tol.SMOOTH_EXTRAPOLATION_RTOL
+        Jsc = max(abs(g.J_opt), abs(g.J_recursion), abs(g.J_preview), abs(g.J_extrapolation))
+        if Jsc == 0:
+            res.measure(f"[{name}] every cost (5) is 0 (x_0 at rest on a zero reference)", 0.0, relation="info",
+                        note="nothing to compare")
+            rows.append([name, g.N, "constant", g.extrapolation_error, 0.0, 0.0, 0.0, 0.0, None, None, None, 0.0,
+                         g.qp.status, g.qp.iterations, round(g.qp.solve_time, 6)])
+            continue
+        r1715 = g.J_extrapolation / g.J_preview if g.J_preview != 0 else (1.0 if g.J_extrapolation == 0 else np.inf)
+        m_cost = res.measure(f"[{name}] |J_QP − J_(7)| / max J", abs(g.J_opt - g.J_recursion) / Jsc, tol.QP_RTOL)
+        m_du = res.measure(f"[{name}] max|u_QP − u_(7)| / max|u|", g.du_max, tol.QP_RTOL)
+        m_lp = res.measure(f"[{name}] (J_(15) − J_opt) / max J", (g.J_preview - g.J_opt) / Jsc, -tol.QP_RTOL, ">=",
+                           note="a causal law cannot beat the optimum")
+        m_le = res.measure(f"[{name}] (J_(17) − J_opt) / max J", (g.J_extrapolation - g.J_opt) / Jsc, -tol.QP_RTOL,
+                           ">=")
+        res.measure(f"[{name}] J_(15)/J_opt", g.ratio_preview, relation="info")
         m_primal = res.measure(f"[{name}] primal residual of the QP (ours)", g.qp.primal_residual, tol.QP_RTOL)
-        if smooth:
-            res.measure(f"[{name}] J_(17)/J_(15) (smooth: extrapolation error {g.extrapolation_error:.3g})",
-                        r1715, tol.EXTRAPOLATION_COST_FACTOR)
-            (smooth_ok if r1715 <= tol.EXTRAPOLATION_COST_FACTOR else smooth_bad).append((name, r1715))
+        if not varies:
+            res.measure(f"[{name}] J_(17)/J_(15) (constant reference: equal by identity, not evidence)", r1715,
+                        relation="info")
+        elif smooth:
+            m_s = res.measure(f"[{name}] J_(17)/J_(15) (smooth: extrapolation error {g.extrapolation_error:.3g})",
+                              r1715, tol.EXTRAPOLATION_COST_FACTOR)
+            (smooth_ok if m_s.passed else smooth_bad).append((name, r1715))
         else:
             res.measure(f"[{name}] J_(17)/J_(15) (not smooth: extrapolation error {g.extrapolation_error:.3g})",
                         r1715, relation="info")
-        if g.cost_rel_diff > tol.QP_RTOL or g.du_max > tol.QP_RTOL or m_primal.passed is False:
+        if m_cost.passed is False or m_du.passed is False or m_primal.passed is False:
             bad_qp.append(name)
-        if min(g.ratio_preview, g.ratio_extrapolation) < 1 - tol.QP_RTOL:
+        if m_lp.passed is False or m_le.passed is False:
             bad_ratio.append(name)
-        rows.append([name, g.N, "yes" if smooth else "no", g.extrapolation_error, g.J_opt, g.J_recursion,
+        rows.append([name, g.N, "yes" if smooth else ("constant" if not varies else "no"), g.extrapolation_error,
+                     g.J_opt, g.J_recursion,
                      g.J_preview, g.J_extrapolation, g.ratio_preview, g.ratio_extrapolation, r1715,
                      g.cost_rel_diff, g.qp.status, g.qp.iterations, round(g.qp.solve_time, 6)])
     res.details["tables"] = [{

@@ -9,7 +9,7 @@ from .. import tolerances as tol
 from ..costs import two_norm_trapezoid
 from ..design import steady_state
 from ..references import constant, ramp, step
-from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
+from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED
 from ..simulation import LAWS, simulate
 from . import check
 from ._common import tracker_or_na
@@ -52,28 +52,53 @@ def _convergence_rate(err: np.ndarray, hi: float = 1e-2, lo: float = 1e-9) -> fl
     return float(np.exp(slope))
 
 
+#: longest horizon a check extends a model's horizon to (the steps a transient needs to decay to round-off)
+HORIZON_CAP = 50_000
+
+
+def settled_horizon(start: int, decayed, *, cap: int = HORIZON_CAP) -> int | None:
+    """The check's horizon, chosen from the model: the smallest K = start·2^j (j ≥ 0) with ``decayed(K)`` true.
+
+    A model's own horizon may be too short for a transient to decay (a slow closed-loop pole): the check then
+    simulates longer instead of giving up. ``decayed(K)`` says whether what the check compares at K is settled
+    there (e.g. from φ^K, by ``numpy.linalg.matrix_power``). Returns None when K would exceed ``cap`` (ρ(φ) so
+    close to 1 that the transient outlives any simulation: a genuine ``error``).
+    """
+    K = max(int(start), 1)
+    while True:
+        if decayed(K):
+            return K
+        if 2 * K > cap:
+            return None
+        K *= 2
+
+
 # ----------------------------------------------------------------------------- Theorem 1
 @check("thm1_stability", claim="Theorem 1: for a finite constant reference, laws (15) and (17) give a bounded "
        "response that converges to x∞ = (I − φ)^-1 B M r∞, at the rate of ρ(φ).", equations="(18)–(21)",
-       needs="tracker")
+       needs="tracker", kind="theorem")
 def thm1_stability(variant, res, tr):
     p = variant.problem
-    K = variant.horizon
     r_inf = variant.r_const
     x_inf, _ = steady_state(tr, r_inf)
-    ref = constant(K + 1, r_inf)
     rho = tr.certificates.spectral_radius
-    # (19): x_k − x∞ = φ^k (x_0 − x∞) when r_k = r∞ for all k (the sum of the geometric series in closed form)
     d0 = variant.x0 - x_inf
+    sc0 = tol.scale(x_inf, variant.x0)
+    K = settled_horizon(variant.horizon, lambda k: float(np.linalg.norm(np.linalg.matrix_power(tr.phi, k) @ d0))
+                        <= tol.STEADY_STATE_RTOL * sc0)
+    if K is None:
+        res.reason = (f"the transient ‖φ^K(x_0 − x∞)‖ does not decay below {tol.STEADY_STATE_RTOL:g}·scale within "
+                      f"K = {HORIZON_CAP} steps (ρ(φ) = {rho:.6g}): no simulation can decide")
+        return res  # verdict stays error: the check could not be completed
+    if K != variant.horizon:
+        res.measure("horizon K chosen from the model (steps for the transient to decay)", K, relation="info",
+                    note=f"the model's own horizon {variant.horizon} is too short for ρ(φ) = {rho:.6g}")
+    ref = constant(K + 1, r_inf)
+    # (19): x_k − x∞ = φ^k (x_0 − x∞) when r_k = r∞ for all k (the sum of the geometric series in closed form)
     pred = np.empty((K + 1, p.n))
     pred[0] = d0
     for k in range(K):
         pred[k + 1] = tr.phi @ pred[k]
-    transient = float(np.linalg.norm(pred[-1])) / tol.scale(x_inf, variant.x0)
-    if transient > tol.STEADY_STATE_RTOL:
-        res.reason = (f"horizon K = {K} too short to decide: the predicted transient ‖φ^K(x_0 − x∞)‖/scale = "
-                      f"{transient:.3g} > {tol.STEADY_STATE_RTOL:g} (ρ(φ) = {rho:.6g}); give the model a longer horizon")
-        return res  # verdict stays error: the check could not be completed
     for law in LAWS:
         traj = simulate(p, tr, ref, variant.x0, law=law)
         dev = traj.x - x_inf
@@ -101,7 +126,7 @@ def thm1_stability(variant, res, tr):
 
 
 @check("phi_nilpotent", claim="Proof of Theorem 1: φ = A − B·Kx 'is a nilpotent matrix' (φ^k = 0 for some k).",
-       equations="(19)–(20)", needs="partial")
+       equations="(19)–(20)", needs="partial", kind="notation")
 def phi_nilpotent(variant, res, d):
     """Nilpotent ⇔ every eigenvalue is 0. An eigenvalue λ with condition number κ (1/|yᴴx| for unit left/right
     eigenvectors) moves by at most ≈ κ·‖E‖ under the rounding perturbation E (‖E‖ ≲ n·eps·‖φ‖), so
@@ -118,31 +143,30 @@ def phi_nilpotent(variant, res, d):
     kappa = 1.0 / yx if yx > 0 else np.inf
     bound = kappa * n * tol.EPS * nphi
     lam = float(np.abs(w[i]))
-    res.measure("|λ_max(φ)| (largest eigenvalue modulus)", lam, bound, "<=",
-                note=f"a nilpotent φ has only zero eigenvalues; perturbation bound κ·n·eps·‖φ‖ with κ = {kappa:.3g}")
+    m_lam = res.measure("|λ_max(φ)| (largest eigenvalue modulus)", lam, bound, "<=",
+                        note=f"a nilpotent φ has only zero eigenvalues; perturbation bound κ·n·eps·‖φ‖ with "
+                             f"κ = {kappa:.3g}")
     phin = np.linalg.matrix_power(phi, n)
     nrm = float(np.linalg.norm(phin, 2))
-    res.measure("‖φ^n‖₂", nrm, tol.ROUNDOFF_RTOL * n * max(nphi, 1.0) ** n, "<=",
-                note="a nilpotent n×n matrix has φ^n = 0; tolerance = round-off bound of the matrix power")
-    certified_nonzero = lam > bound
-    if not certified_nonzero and nrm <= tol.ROUNDOFF_RTOL * n * max(nphi, 1.0) ** n:
+    res.measure("‖φ^n‖₂", nrm, relation="info",
+                note=f"zero for a nilpotent φ; not graded: its round-off bound n·eps·max(‖φ‖, 1)^n = "
+                     f"{tol.ROUNDOFF_RTOL * n * max(nphi, 1.0) ** n:.3g} is too loose to fail")
+    if m_lam.passed:
         res.verdict = CONFIRMED
-        res.reason = "φ is nilpotent to working precision (a deadbeat closed loop)"
-    elif certified_nonzero:
+        res.reason = ("φ is nilpotent to working precision (a deadbeat closed loop): no eigenvalue is certified "
+                      "nonzero")
+    else:
         res.verdict = REFUTED
         res.reason = (f"φ is not nilpotent: it has the eigenvalue |λ| = {lam:.4g} (certified: > {bound:.2g}) and "
                       f"‖φ^n‖ = {nrm:.3g}. The proof needs only ρ(φ) < 1 (φ^k → 0 as k → ∞), which holds; "
-                      "'nilpotent' is a misnomer for 'convergent'.")
-    else:
-        res.verdict = ERROR
-        res.reason = "nilpotency undecidable in floating point: no certified nonzero eigenvalue, φ^n not at round-off"
+                      "'nilpotent' is a misnomer for 'convergent' (a wording finding of the paper, not of this model)")
     return res
 
 
 # ----------------------------------------------------------------------------- Theorem 2
 @check("thm2_zero_error", claim="Theorem 2: for r ≤ m, laws (15) and (17) give zero steady-state error for a "
        "constant reference; for r > m the error is e∞ = (F(FᵀF)^-1Fᵀ − I) r∞ of (23).", equations="(22), (23)",
-       needs="partial")
+       needs="partial", kind="hypothesis")
 def thm2_zero_error(variant, res, d):
     p = variant.problem
     r_inf = variant.r_const
@@ -156,9 +180,12 @@ def thm2_zero_error(variant, res, d):
         U = np.linalg.svd(d.F)[0][:, :rank]  # orthonormal basis of the numerical range of F
         dist = float(np.linalg.norm(r_inf - U @ (U.T @ r_inf)) / max(np.linalg.norm(r_inf), 1e-300))
         res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">")
-        res.measure("distance of r∞ from range(F), relative", dist, tol.STEADY_STATE_RTOL,
-                    note="any feedforward gives C_r x∞ = F M r∞ ∈ range(F): this is the smallest achievable error")
-        if p.r <= p.m and dist > tol.STEADY_STATE_RTOL:
+        m_dist = res.measure("distance of r∞ from range(F), relative", dist, tol.STEADY_STATE_RTOL,
+                             note="any feedforward gives C_r x∞ = F M r∞ ∈ range(F): this is the smallest "
+                                  "achievable error")
+        if p.r < p.m and m_dist.passed is False:
+            return _thm2_paper_pinv(variant, res, d)  # case 3: the paper's pinv law exists, simulate it
+        if p.r <= p.m and m_dist.passed is False:
             res.verdict = REFUTED
             res.reason = (f"r = {p.r} ≤ m = {p.m}, but F is rank deficient (invariant zero at z = 1), so no gain K_S "
                           f"gives zero error: the best any feedforward can do leaves ‖e∞‖/‖r∞‖ = {dist:.3g} for "
@@ -168,22 +195,24 @@ def thm2_zero_error(variant, res, d):
             res.reason = f"{type(d.error).__name__}: {d.error}"
         return res
     tr = d.tracker
-    K = variant.horizon
-    ref = constant(K + 1, r_inf)
     sc = max(float(np.linalg.norm(r_inf)), np.finfo(float).tiny)
     x_inf, _ = steady_state(tr, r_inf)
-    d_K = np.asarray(variant.x0 - x_inf, dtype=float)
-    for _ in range(K):
-        d_K = tr.phi @ d_K
-    transient = float(np.linalg.norm(p.Cr @ d_K)) / sc
-    if transient > tol.STEADY_STATE_RTOL:
-        res.reason = (f"horizon K = {K} too short to decide: the predicted output transient ‖C_r φ^K(x_0 − x∞)‖/‖r∞‖ "
-                      f"= {transient:.3g} > {tol.STEADY_STATE_RTOL:g}; give the model a longer horizon")
+    d0 = np.asarray(variant.x0 - x_inf, dtype=float)
+    K = settled_horizon(variant.horizon, lambda k: float(np.linalg.norm(p.Cr @ (np.linalg.matrix_power(tr.phi, k) @ d0)))
+                        <= tol.STEADY_STATE_RTOL * sc)
+    if K is None:
+        res.reason = (f"the output transient ‖C_r φ^K(x_0 − x∞)‖/‖r∞‖ does not decay below "
+                      f"{tol.STEADY_STATE_RTOL:g} within K = {HORIZON_CAP} steps: no simulation can decide")
         return res  # verdict stays error
+    if K != variant.horizon:
+        res.measure("horizon K chosen from the model (steps for the transient to decay)", K, relation="info",
+                    note=f"the model's own horizon {variant.horizon} is too short")
+    ref = constant(K + 1, r_inf)
     F = tr.F
     if p.r <= p.m:
-        res.measure("‖F M − I‖₂", float(np.linalg.norm(F @ tr.M - np.eye(p.r), 2)),
-                    tol.FM_IDENTITY_RTOL * max(1.0, tr.certificates.cond_F), note="(22): FM = I for r ≤ m")
+        res.measure("‖F M − I‖₂", float(np.linalg.norm(F @ tr.M - np.eye(p.r), 2)), relation="info",
+                    note="(22): FM = I for r ≤ m — true by construction of M (F^-1 or pinv F), so not evidence; "
+                         "the simulated error below is graded")
         e_pred = np.zeros(p.r)
     else:
         # (23) with an explicit normal-equation solve, independent of the lstsq used for M
@@ -195,6 +224,61 @@ def thm2_zero_error(variant, res, d):
                     tol.STEADY_STATE_RTOL * max(1.0, tr.certificates.cond_F),
                     note="e∞ = 0 (r ≤ m) or (23) (r > m)")
     return _verdict_from_measurements(res, "Theorem 2 failed")
+
+
+def _thm2_paper_pinv(variant, res, d):
+    """Theorem 2 for r < m with rank F < r: simulate the paper's literal case-3 law M = pinv(F).
+
+    The law exists (:func:`~lqt_verify.design.paper_pinv_tracker`, pinv truncated at the rank threshold), so
+    the claim is graded on its simulated steady-state error, beside the prediction
+    e∞ = (F pinv(F) − I) r∞ = −(I − U Uᵀ) r∞ (U: orthonormal basis of the numerical range of F, from an SVD).
+    """
+    from ..design import paper_pinv_tracker
+    from ..errors import NumericalError
+
+    p = variant.problem
+    r_inf = variant.r_const
+    try:
+        tr = paper_pinv_tracker(p)
+    except NumericalError as exc:
+        res.reason = f"the paper's pinv law of case 3 could not be built: {type(exc).__name__}: {exc}"
+        return res  # verdict stays error
+    rank = tr.certificates.rank_F
+    U = np.linalg.svd(tr.F)[0][:, :rank]
+    e_pred = -(r_inf - U @ (U.T @ r_inf))
+    sc = max(float(np.linalg.norm(r_inf)), np.finfo(float).tiny)
+    x_inf, _ = steady_state(tr, r_inf)
+    d0 = np.asarray(variant.x0 - x_inf, dtype=float)
+    K = settled_horizon(variant.horizon, lambda k: float(np.linalg.norm(p.Cr @ (np.linalg.matrix_power(tr.phi, k) @ d0)))
+                        <= tol.STEADY_STATE_RTOL * sc)
+    if K is None:
+        res.reason = (f"the output transient of the pinv law does not decay below {tol.STEADY_STATE_RTOL:g} within "
+                      f"K = {HORIZON_CAP} steps: no simulation can decide")
+        return res  # verdict stays error
+    res.measure("‖M‖₂ of the paper's pinv law (pinv F truncated at the rank threshold)", float(np.linalg.norm(tr.M, 2)),
+                relation="info", note=f"rank F = {rank} < r = {p.r}: the law exists (K_S = K_Q − pinv F), FM ≠ I")
+    res.measure("predicted ‖e∞‖/‖r∞‖ = ‖(F pinv(F) − I) r∞‖/‖r∞‖", float(np.linalg.norm(e_pred)) / sc, relation="info",
+                note="(22) with M = pinv F: F pinv F is the projector onto range F")
+    ref = constant(K + 1, r_inf)
+    agree, errs = [], []
+    for law in LAWS:
+        traj = simulate(p, tr, ref, variant.x0, law=law)
+        errs.append(traj.e[-1])
+        res.measure(f"[{law}] ‖e_K‖/‖r∞‖ at K = {K} (pinv law)", float(np.linalg.norm(traj.e[-1])) / sc,
+                    tol.STEADY_STATE_RTOL, note="Theorem 2: zero for r ≤ m")
+        agree.append(res.measure(f"[{law}] ‖e_K − (F pinv(F) − I) r∞‖/‖r∞‖ (simulation vs prediction)",
+                                 float(np.linalg.norm(traj.e[-1] - e_pred)) / sc, tol.STEADY_STATE_RTOL))
+    if not all(m.passed for m in agree):
+        res.verdict = ERROR
+        res.reason = "the simulated error of the pinv law disagrees with (F pinv(F) − I) r∞: our analysis is wrong"
+        return res
+    res.verdict = REFUTED
+    res.reason = (f"r = {p.r} < m = {p.m}: the paper's case 3 prescribes M = pinv(F) and that law exists, but F has "
+                  f"rank {rank} < r (invariant zero at z = 1). Simulated under (15): e∞ = "
+                  f"{np.array2string(errs[0], precision=6)} for r∞ = {np.array2string(r_inf, precision=3)}, as predicted "
+                  f"by (F pinv(F) − I) r∞ = {np.array2string(e_pred, precision=6)}: not zero. Missing hypothesis: "
+                  "rank F = min(r, m), i.e. no invariant zero of (A, B, C_r) at z = 1.")
+    return res
 
 
 # ----------------------------------------------------------------------------- Theorem 3
@@ -213,9 +297,10 @@ def _batch_t(x: np.ndarray, mean0: np.ndarray) -> np.ndarray:
     return (means.mean(axis=0) - mean0) / np.maximum(se, np.finfo(float).tiny)
 
 
-@check("thm3_separation", claim="Theorem 3: with the estimator (24), eig(A_a) of (25) = eig(A − B·Kx) ∪ eig((I − L_o C)A); "
-       "the estimation error depends on neither the reference nor the state; zero steady-state error remains; "
-       "with noise the mean error behaves as without.", equations="(24), (25)")
+@check("thm3_separation", claim="Theorem 3: (15) and (17) satisfy the separation principle 'for any type of state "
+       "estimator': the estimation error depends on neither the reference nor the state; with the estimator (24), "
+       "eig(A_a) of (25) = eig(A − B·Kx) ∪ eig((I − L_o C)A); zero steady-state error remains; with noise the mean "
+       "error behaves as without.", equations="(24), (25)", kind="hypothesis")
 def thm3_separation(variant, res):
     est = variant.estimator
     if est is None:
@@ -304,31 +389,152 @@ def thm3_separation(variant, res):
                     note=f"{_N_BATCHES} batches over k ≥ K/4 (K = {Kn}); family-wise α = {tol.MEAN_TEST_ALPHA:g}")
         res.measure("noisy: max |batch-means t| of the estimation error vs 0", float(np.max(np.abs(te))), t_limit)
         res.details["noise_std_tracking_error"] = tail.std(axis=0).tolist()
-    res.reason = ("checked for linear estimators of the form (24); 'any type of state estimator' (e.g. nonlinear) "
-                  "is beyond what (25) shows and is not tested")
-    ok = res.all_passed()
-    res.verdict = CONFIRMED if ok else REFUTED
-    if not ok:
-        res.reason = "separation failed: " + ", ".join(m.name for m in res.failed())
+    linear_ok = res.all_passed()  # everything above is about the linear estimator (24)
+    if not linear_ok:
+        res.verdict = REFUTED
+        res.reason = "separation failed for the linear estimator (24): " + ", ".join(m.name for m in res.failed())
+        return res
+    # (v) 'any type of state estimator': two nonlinear estimators, the same two runs (ref a, x0) / (ref b, x0_b)
+    return _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err)
+
+
+#: random initial estimation errors tried by the projected-estimator counterexample after ±prior
+_THM3_EXTRA_PRIORS = 6
+
+
+def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
+    """Theorem 3 beyond (24): a clipped innovation (still separates) and a projected estimate (counterexample).
+
+    Both runs start with the same prior estimation error x̄_0 − x_0 = ``prior_err``; see
+    :mod:`lqt_verify.estimators_nonlinear` for why the first separates and the second does not.
+    """
+    from ..estimators_nonlinear import (clipped_innovation_update, linear_update, projected_runs_in_box,
+                                        simulate_estimator_update)
+
+    p = variant.problem
+    gain = 1.0 + float(np.linalg.norm(est.L, 2) * np.linalg.norm(est.C, 2))
+
+    def rel_diff(ra, rb):
+        d = tol.scale(prior_err) + gain * float(max(np.max(np.linalg.norm(ra.x, axis=1)),
+                                                    np.max(np.linalg.norm(rb.x, axis=1))))
+        return float(np.max(np.linalg.norm(ra.estimation_error - rb.estimation_error, axis=1))) / d
+
+    cases = [(ref_a, variant.x0, variant.x0 + prior_err), (ref_b, x0_b, x0_b + prior_err)]
+    # clipped innovation x̂ = x̄ + L_o sat(y − C x̄), level = half the largest innovation of run a under (24)
+    lin_a = simulate_estimator_update(p, tr, ref_a, variant.x0, update=linear_update(est), C=est.C,
+                                      xhat0=variant.x0 + prior_err)
+    xbar_err = np.vstack([prior_err, lin_a.estimation_error[:-1] @ p.A.T])  # x̄_k − x_k = A x^e_{k−1}
+    innov = np.max(np.abs(xbar_err @ est.C.T), axis=0)
+    level = np.where(innov > 0, 0.5 * innov, 1.0)
+    upd = clipped_innovation_update(est, level)
+    ca, cb = (simulate_estimator_update(p, tr, r, x0, update=upd, C=est.C, xhat0=xh) for r, x0, xh in cases)
+    m_clip = res.measure("[clipped innovation] max_k ‖x^e_k(a) − x^e_k(b)‖ / D", rel_diff(ca, cb), relation="info",
+                note=f"x̂ = x̄ + L_o sat(y − C x̄), level = ½ max|innovation| of (24); active on {ca.active_steps}/"
+                     f"{cb.active_steps} samples (runs a/b); still separates: the innovation is −C A x^e_(k−1), a "
+                     "function of the error alone")
+    # projected estimate x̂ = Π_X(x̄ + L_o(y − C x̄)) on a box X that holds every state of both runs. Whether the
+    # projection engages depends on where the estimate overshoots the states' range, so a few initial estimation
+    # errors are tried (each shared by both runs); the first with a valid box and an engaged projection is used.
+    # First the whole box for ±prior, then one-sided bounds x_i ≤ max x_i / x_i ≥ min x_i ranked by how far the
+    # estimate of (24) overshoots the states' range there, then random initial errors with the whole box.
+    rng = np.random.default_rng(2024)
+    size = float(np.linalg.norm(prior_err)) / np.sqrt(p.n)
+    lin_b = simulate_estimator_update(p, tr, ref_b, x0_b, update=linear_update(est), C=est.C, xhat0=x0_b + prior_err)
+    over = []
+    for run in (lin_a, lin_b):
+        over.append(np.concatenate([run.xhat.max(axis=0) - run.x.max(axis=0), run.x.min(axis=0) - run.xhat.min(axis=0)]))
+    over = np.max(over, axis=0)
+    sides = [(int(j % p.n), 1 if j < p.n else -1) for j in np.argsort(-over) if over[j] > 0]
+    attempts = ([(prior_err, None), (-prior_err, None)] + [(prior_err, b) for b in sides]
+                + [(size * rng.standard_normal(p.n), None) for _ in range(_THM3_EXTRA_PRIORS)])
+    for attempt, (e0, bound) in enumerate(attempts):
+        cases = [(ref_a, variant.x0, variant.x0 + e0), (ref_b, x0_b, x0_b + e0)]
+        pr = projected_runs_in_box(p, tr, cases, estimator=est, bound=bound)
+        pa, pb = pr.runs
+        if pr.violation == 0.0 and rel_diff(pa, pb) > tol.STEADY_STATE_RTOL:
+            break
+    else:  # no true box engages the projection: X = the range of the states under (24) (may not hold the state)
+        e0, bound = prior_err, None
+        cases = [(ref_a, variant.x0, variant.x0 + e0), (ref_b, x0_b, x0_b + e0)]
+        pr = projected_runs_in_box(p, tr, cases, estimator=est, max_iter=1)
+        pa, pb = pr.runs
+        attempt = len(attempts)
+        attempts.append((e0, bound))
+    where = "every bound of the box" if bound is None else f"the one bound x_{bound[0] + 1} {'≤' if bound[1] > 0 else '≥'} its range"
+    how = (f"X = hull of the true states under the projected estimator itself ({pr.iterations} iteration(s) to the "
+           f"fixed point; {where}): the constraint x_k ∈ X is true" if pr.violation == 0.0 else
+           "X = range of the states under (24); the states under the projected estimator leave it")
+    res.measure("[projected estimate] max distance of x_k from the box X (both runs)", pr.violation, relation="info",
+                note=f"{how}; attempt {attempt + 1} of {len(attempts)}, ‖x̄_0 − x_0‖ = {np.linalg.norm(e0):.3g}")
+    active = (pa.active_steps, pb.active_steps)
+    d_proj = res.measure("[projected estimate] max_k ‖x^e_k(a) − x^e_k(b)‖ / D", rel_diff(pa, pb),
+                         tol.STEADY_STATE_RTOL,
+                         note=f"x̂ = Π_X(x̄ + L_o(y − C x̄)), projection active on {active[0]}/{active[1]} samples "
+                              "(runs a/b); separation predicts ≤ the tolerance of the linear case")
+    err_size = float(np.max(np.linalg.norm(pa.estimation_error, axis=1)))
+    abs_diff = float(np.max(np.linalg.norm(pa.estimation_error - pb.estimation_error, axis=1)))
+    res.measure("[projected estimate] max_k ‖x^e_k(a) − x^e_k(b)‖ / max_k ‖x^e_k(a)‖", abs_diff / max(err_size, 1e-300),
+                relation="info", note="the same difference relative to the size of the estimation error itself")
+    res.details["thm3_nonlinear"] = {"clip_level": level.tolist(), "box_lower": pr.lower.tolist(),
+                                     "box_upper": pr.upper.tolist(), "violation": pr.violation,
+                                     "projection_active": list(active),
+                                     "runs": [{"reference": r.tolist(), "x0": np.asarray(x0).tolist(),
+                                               "xhat0": np.asarray(xh).tolist()} for r, x0, xh in cases]}
+    if not np.isfinite(pr.violation):
+        res.verdict = ERROR
+        res.reason = ("the projected-estimator counterexample could not be built: with every box tried the projected "
+                      "estimate destabilized the closed loop")
+        return res
+    box_note = ("a box X that holds the state (a standard constrained estimator)" if pr.violation == 0.0 else
+                f"the range X of the states under (24) (the states under the projected estimator leave X by up to "
+                f"{pr.violation:.3g}: no box that holds them engaged the projection on this model)")
+    if d_proj.passed:
+        res.verdict = ERROR
+        res.reason = ("the projected estimator never changed the estimation error on this model (projection active "
+                      f"on {active[0]}/{active[1]} samples): the counterexample to 'any type of state estimator' "
+                      "could not be shown here; separation is verified for (24) only")
+        return res
+    res.verdict = CONDITIONAL
+    res.reason = (f"holds under the condition that the estimator has the linear innovation form (24) "
+                  f"x̂ = x̄ + L_o(y − C x̄) (any gain L_o, deterministic or Kalman) — more generally, that the "
+                  f"correction is a function of the innovation alone (a clipped innovation also separates: "
+                  f"measured difference {m_clip.value:.2g}·D). Counterexample to 'any type of state "
+                  f"estimator': the estimate of (24) projected onto {box_note}. Same initial estimation error, "
+                  f"two references: the estimation errors differ by {d_proj.value:.3g}·D (tolerance {tol.STEADY_STATE_RTOL:g}, met by (24)), i.e. by "
+                  f"{abs_diff / max(err_size, 1e-300):.3g} of the estimation error's own size, so the "
+                  "estimation error depends on the state and the reference.")
     return res
 
 
 # ------------------------------------------------------------------ extrapolation and ramps
+#: the algebra by which (17) equals (15) whenever the extrapolation of (17) is exact
+EXTRAPOLATION_IDENTITY = ("(15) with r_{k+2} = 2r_{k+1} − r_k: K_Q r_{k+1} − K_S(2r_{k+1} − r_k) = K_S r_k + "
+                          "(K_Q − 2K_S) r_{k+1}, which is (17) term by term; a constant reference and an exact ramp "
+                          "satisfy r_{k+2} = 2r_{k+1} − r_k")
+
+
 @check("extrapolation_constant", claim="(15) and (17) coincide for constant references (and whenever "
-       "r_{k+2} = 2r_{k+1} − r_k, e.g. exact ramps).", equations="(15), (17)", needs="tracker")
+       "r_{k+2} = 2r_{k+1} − r_k, e.g. exact ramps).", equations="(15), (17)", needs="tracker", kind="theorem")
 def extrapolation_constant(variant, res, tr):
+    """An algebraic identity of the printed (17): ``confirmed`` by the identity (``details["by_identity"]``);
+    the simulated difference is reported as information (it cannot fail where the identity holds)."""
     p = variant.problem
     K = variant.horizon
     cases = {"constant": constant(K + 1, variant.r_const), "exact ramp": ramp(K + 1, variant.r_const / max(K, 1))}
     for name, ref in cases.items():
         a = simulate(p, tr, ref, variant.x0, law="preview")
         b = simulate(p, tr, ref, variant.x0, law="extrapolation")
-        # the preview law holds r_{K+1} := r_K, which breaks the ramp at the very last step: compare k < K − 1
-        last = K - 1 if name == "exact ramp" else K
+        # the preview law holds r_{K+1} := r_K at its last input: compare only the inputs k < K − 1, which both
+        # laws compute from the same reference samples
+        last = K - 1
         sc = tol.scale(a.u[:last]) + tol.scale(tr.KQ @ ref[-1])
-        res.measure(f"[{name}] max_k ‖u_k(15) − u_k(17)‖ / scale", float(np.max(np.abs(a.u[:last] - b.u[:last]))) / sc,
-                    tol.LAW_COINCIDENCE_RTOL)
-    return _verdict_from_measurements(res, "(15) and (17) differ")
+        res.measure(f"[{name}] max_k<K−1 ‖u_k(15) − u_k(17)‖ / scale",
+                    float(np.max(np.abs(a.u[:last] - b.u[:last]))) / sc, relation="info",
+                    note="round-off by the identity (details.by_identity): information, not evidence")
+    res.verdict = CONFIRMED
+    res.details["by_identity"] = EXTRAPOLATION_IDENTITY
+    res.reason = f"holds by an algebraic identity, not by measurement: {EXTRAPOLATION_IDENTITY}"
+    return res
 
 
 def ramp_error_prediction(tracker, a, b) -> tuple[np.ndarray, np.ndarray]:
@@ -349,11 +555,30 @@ def ramp_error_prediction(tracker, a, b) -> tuple[np.ndarray, np.ndarray]:
     return e0, e1
 
 
-@check("ramp_error", claim="Ramp references are 'well tracked' (Sections VI–VII), read as: zero asymptotic "
-       "tracking error for r_k = a + b·k under (15) and (17).", equations="(15), (16), (17)", needs="tracker")
+@check("ramp_error", claim="Ramp references are 'well tracked' (Sections VI–VII: 'not only the constant, but also "
+       "the ramp-type reference signals are well tracked'), read as the paper shows it (Table I, Fig. 2: nonzero "
+       "ramp errors): a bounded tracking error for r_k = a + b·k under (15) and (17), for r ≤ m.",
+       equations="(15), (16), (17)", needs="tracker", kind="theorem")
 def ramp_error(variant, res, tr):
+    """Graded: the simulated error stays bounded (no growth over the tail) and the closed form of
+    :func:`ramp_error_prediction` matches the simulation (a failure of the latter is our ``error``).
+    The finding — the asymptotic lag e∞ — is reported as information beside it: the paper never claims zero
+    ramp error."""
     p = variant.problem
-    K = max(variant.horizon, 50)
+    if p.r > p.m:
+        res.verdict = NOT_APPLICABLE
+        res.reason = (f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable ('the stated tracking problem "
+                      "can not be solved'), and even a constant reference leaves the error (23)")
+        return res
+    start = max(variant.horizon, 50)
+    K = settled_horizon(start, lambda k: float(np.linalg.norm(np.linalg.matrix_power(tr.phi, int(0.8 * k)), 2))
+                        <= tol.RAMP_FIT_RTOL)
+    if K is None:
+        res.reason = (f"the transient ‖φ^(0.8K)‖ does not decay below {tol.RAMP_FIT_RTOL:g} within "
+                      f"K = {HORIZON_CAP} steps: no simulation can decide")
+        return res  # verdict stays error
+    if K != start:
+        res.measure("horizon K chosen from the model (steps for the transient to decay)", K, relation="info")
     b = variant.r_const / max(K, 1)
     a = np.zeros(p.r)
     ref = ramp(K + 1, b)
@@ -361,45 +586,87 @@ def ramp_error(variant, res, tr):
     kk = np.arange(K + 1)
     pred = e0[None, :] + kk[:, None] * e1[None, :]
     slope = max(float(np.linalg.norm(b)), np.finfo(float).tiny)
-    tail = slice(int(0.8 * K), K)  # skip the held last sample of the preview law
-    decay = float(np.linalg.norm(np.linalg.matrix_power(tr.phi, int(0.8 * K)), 2))
-    if decay > tol.RAMP_FIT_RTOL:
-        res.reason = (f"horizon K = {K} too short to decide: the transient factor ‖φ^(0.8K)‖ = {decay:.3g} has not "
-                      f"decayed below {tol.RAMP_FIT_RTOL:g} on the compared tail; give the model a longer horizon")
-        return res  # verdict stays error
+    k0 = int(0.8 * K)
+    tail = slice(k0, K)  # k ≤ K − 1: e_K depends on the last input, which (15) computes from the held r_{K+1}
+    formula, bounded = [], []
     for law in LAWS:
         traj = simulate(p, tr, ref, variant.x0, law=law)
         dev = np.max(np.linalg.norm(traj.e[tail] - pred[tail], axis=1)) / (slope * (1 + np.linalg.norm(pred[tail]) / slope / K))
-        res.measure(f"[{law}] closed form vs simulation: max ‖e_k − (E0 + E1 k)‖ / ‖b‖ (tail)", float(dev),
-                    tol.RAMP_FIT_RTOL, note="the derivation is checked, not assumed")
+        formula.append(res.measure(f"[{law}] closed form vs simulation: max ‖e_k − (E0 + E1 k)‖ / ‖b‖ (tail)",
+                                   float(dev), tol.RAMP_FIT_RTOL, note="our derivation, checked (a failure is an "
+                                   "error of the suite, not of the paper)"))
+        growth = float(np.linalg.norm(traj.e[K - 1] - traj.e[k0])) / ((K - 1 - k0) * slope)
+        bounded.append(res.measure(f"[{law}] simulated error growth ‖e_(K−1) − e_(0.8K)‖ / ((0.2K − 1)·‖b‖)",
+                                   growth, tol.RAMP_FIT_RTOL,
+                                   note="≈ 0 for a bounded error, ≈ ‖E1‖/‖b‖ for an error growing like a ramp"))
     e_inf = float(np.linalg.norm(e0)) / slope
-    res.measure("‖e∞‖ / ‖slope b‖ per sample (ramp error gain)", e_inf, tol.RAMP_FIT_RTOL,
-                note="zero would mean exact ramp tracking (zero to the accuracy of the fit above)")
-    res.measure("‖E1‖ (error growth per sample) / ‖b‖", float(np.linalg.norm(e1)) / slope, relation="info")
+    res.measure("‖e∞‖ / ‖slope b‖ (asymptotic lag, in samples)", e_inf, relation="info",
+                note="the finding: a constant lag, not zero (the law has no internal model of a ramp)")
+    res.measure("‖E1‖ (error growth per sample, closed form) / ‖b‖", float(np.linalg.norm(e1)) / slope,
+                relation="info", note="(FM − I)b = 0 for r ≤ m by construction of M")
     res.details["ramp_error_gain"] = (2 * np.eye(p.r) - tr.F @ tr.KQ
                                       - p.Cr @ np.linalg.solve(np.eye(p.n) - tr.phi,
                                                                np.linalg.solve(np.eye(p.n) - tr.phi, p.B @ tr.M))).tolist()
-    formula_ok = all(m.passed for m in res.measurements[:len(LAWS)])
-    if not formula_ok:
+    res.details["ramp_lag_samples"] = e_inf
+    bad_formula = [m for m in formula if m.passed is False]
+    if bad_formula:
         res.verdict = ERROR
         res.reason = "the closed-form ramp error disagrees with simulation: our derivation is wrong"
-    elif e_inf <= tol.RAMP_FIT_RTOL and float(np.linalg.norm(e1)) / slope <= tol.RAMP_FIT_RTOL:
-        res.verdict = CONFIRMED
-    else:
+    elif any(m.passed is False for m in bounded):
         res.verdict = REFUTED
-        growth = float(np.linalg.norm(e1)) / slope
-        kind = "grows without bound (r > m)" if growth > tol.RAMP_FIT_RTOL else "tends to a nonzero constant"
-        res.reason = (f"the ramp tracking error {kind}: e∞ = {np.array2string(e0, precision=4)} for slope "
-                      f"b = {np.array2string(b, precision=4)} per sample (‖e∞‖/‖b‖ = {e_inf:.4g} samples); "
-                      "law (15)/(17) has no internal model of a ramp, so 'well tracked' means bounded, not zero, error")
+        res.reason = "the simulated ramp tracking error grows without bound: " + \
+            ", ".join(f"{m.name} = {m.value:.3g}" for m in bounded if m.passed is False)
+    else:
+        res.verdict = CONFIRMED
+        lag = ("zero: this closed loop tracks ramps exactly" if e_inf <= tol.RAMP_FIT_RTOL else
+               f"a constant lag e∞ = {np.array2string(e0, precision=4)} for slope b = "
+               f"{np.array2string(b, precision=4)} per sample, i.e. ‖e∞‖/‖b‖ = {e_inf:.4g} samples (closed form "
+               "checked against simulation); law (15)/(17) has no internal model of a ramp, so the error is "
+               "bounded, not zero — as the paper's own Table I shows")
+        res.reason = f"the ramp tracking error stays bounded ('well tracked' as the paper shows it); it tends to {lag}"
     return res
 
 
 # ---------------------------------------------------------------------------------- Table I
+def compared_inputs(traj) -> tuple[np.ndarray, np.ndarray]:
+    """(u_k, e_k) for the k that laws (15) and (17) compute from the same reference samples: k < K − 1 for u,
+    k ≤ K − 1 for e.
+
+    On a reference r_0 … r_K, the last input u_(K−1) of (15) needs r_(K+1), which the simulation holds at r_K
+    (:func:`~lqt_verify.simulation.simulate`); (17) extrapolates it instead. That last input — and e_K, which
+    it drives — is an artefact of where our finite simulation ends, not a property of either law, so it is left
+    out of every comparison of the two laws.
+    """
+    K = traj.u.shape[0]
+    return traj.u[:K - 1], traj.e[:K]
+
+
+#: a Table I two norm below this is round-off (the paper's δroll 3e-16 and v error 1.12e-14)
+_ROUNDOFF_NORM = 1e-10
+
+
+def paper_table1_energy_ratios() -> dict[str, float]:
+    """Input energy ratios (17)/(15) of the paper's own Table I: per input ((‖δ‖₂(17)/‖δ‖₂(15))²) and in total.
+
+    The paper calls these differences "not significant" (Section VI); they are its own evidence for what the
+    word means.
+    """
+    inputs = list(PAPER_TABLE_I)[:4]
+    # δroll (3e-16 vs 3.93e-16) is round-off on both sides: its ratio means nothing
+    out = {f"{k} energy (17)/(15)": (PAPER_TABLE_I[k][1] / PAPER_TABLE_I[k][0]) ** 2 for k in inputs
+           if PAPER_TABLE_I[k][0] > _ROUNDOFF_NORM}
+    out["total input energy (17)/(15)"] = (sum(PAPER_TABLE_I[k][1] ** 2 for k in inputs)
+                                           / sum(PAPER_TABLE_I[k][0] ** 2 for k in inputs))
+    return out
+
+
 @check("table1", claim="Table I / Section VI (quadrotor): the roll command and v error are at round-off level; "
        "extrapolation (17) uses at least as much input energy as preview (15); the tracking errors of the two "
-       "laws agree.", equations="(15), (17), Table I")
+       "laws agree.", equations="(15), (17), Table I", kind="example")
 def table1(variant, res):
+    """``not-reproducible``: the paper's quadrotor matrices are unpublished, and a stand-in model can neither
+    refute nor confirm the paper's own simulation. The stand-in's numbers are reported (``info``) beside the
+    paper's, computed over the inputs both laws compute from the same information (:func:`compared_inputs`)."""
     if "paper" not in variant.references:
         res.verdict = NOT_APPLICABLE
         res.reason = "Table I belongs to the paper's quadrotor example; this variant has no 'paper' reference"
@@ -408,74 +675,106 @@ def table1(variant, res):
     if tr is None:
         return res
     p = variant.problem
-    ref = variant.references["paper"]
-    dt = p.dt or 1.0
-    norms = {}
-    trajs = {}
-    for law in LAWS:
-        tj = simulate(p, tr, ref, variant.x0, law=law)
-        trajs[law] = tj
-        norms[law] = (two_norm_trapezoid(tj.u, dt), two_norm_trapezoid(tj.e, dt))
     if p.m != 4 or p.r != 4:
         res.verdict = NOT_APPLICABLE
         res.reason = "Table I needs the quadrotor's 4 inputs and 4 tracked outputs"
         return res
+    ref = variant.references["paper"]
+    dt = p.dt or 1.0
+    norms, trajs, held = {}, {}, {}
+    for law in LAWS:
+        tj = simulate(p, tr, ref, variant.x0, law=law)
+        trajs[law] = tj
+        u, e = compared_inputs(tj)
+        norms[law] = (two_norm_trapezoid(u, dt), two_norm_trapezoid(e, dt))
+        held[law] = float(np.sum(two_norm_trapezoid(tj.u, dt) ** 2))
     ours = {law: np.concatenate(norms[law]) for law in LAWS}  # [4 inputs, 4 errors], Table I order
     rows = [[nm, pp, pe, float(ours["preview"][i]), float(ours["extrapolation"][i])]
             for i, (nm, (pp, pe)) in enumerate(PAPER_TABLE_I.items())]
-    res.details["tables"] = [{"title": "Table I: two norms (trapezoid rule) — paper vs this stand-in model",
+    res.details["tables"] = [{"title": "Table I: two norms (trapezoid rule) — paper vs this stand-in model "
+                                       "(inputs k < K − 1, errors k ≤ K − 1)",
                               "columns": ["signal", "paper (15)", "paper (17)", "ours (15)", "ours (17)"],
                               "rows": rows}]
     u_scale = float(np.max(norms["preview"][0]))
     e_ref_scale = float(two_norm_trapezoid(ref, dt).max())
     for law in LAWS:
-        # the stand-in's v reference is 0 because Table I implies it, and the hover model decouples the lateral
-        # channel: these two numbers are round-off by construction, so they are reported, not graded
         res.measure(f"[{law}] ‖δroll‖₂ / max input norm", norms[law][0][1] / u_scale, relation="info",
                     note="paper: 3e-16 (round-off); by construction here (v_ref ≡ 0, decoupled lateral channel)")
         res.measure(f"[{law}] ‖v error‖₂ / max reference norm", norms[law][1][1] / e_ref_scale, relation="info",
                     note="paper: 1.12e-14 (round-off); by construction here")
     energy = {law: float(np.sum(norms[law][0] ** 2)) for law in LAWS}
-    res.measure("Σ‖u‖² (17) / Σ‖u‖² (15)", energy["extrapolation"] / energy["preview"], 1.0, ">=",
-                note="paper: extrapolation uses 'a bit more control energy'")
+    ratio = energy["extrapolation"] / max(energy["preview"], np.finfo(float).tiny)
+    paper_ratio = paper_table1_energy_ratios()["total input energy (17)/(15)"]
+    res.measure("stand-in: Σ‖u‖² (17) / Σ‖u‖² (15), inputs k < K − 1", ratio, relation="info",
+                note=f"paper's Table I: {paper_ratio:.4g} ('a bit more control energy')")
+    res.measure("stand-in: the same ratio including the last input (artefact)",
+                held["extrapolation"] / max(held["preview"], np.finfo(float).tiny), relation="info",
+                note="the last input of (15) uses the held r_(K+1) := r_K of our simulation: not comparable")
     for j, lab in enumerate(["u error", "v error", "z error", "ψ error"]):
         if j == 1:
             continue  # round-off level on both sides: relative difference meaningless
         a, b = norms["preview"][1][j], norms["extrapolation"][1][j]
-        res.measure(f"|Δ‖{lab}‖| / ‖{lab}‖ between (15) and (17)", abs(a - b) / max(a, b, 1e-300), tol.AGREE_RTOL,
-                    note="paper: 'the same good tracking errors'")
+        pa, pb = PAPER_TABLE_I[lab]
+        res.measure(f"stand-in: |Δ‖{lab}‖| / ‖{lab}‖ between (15) and (17)",
+                    abs(a - b) / max(a, b, np.finfo(float).tiny), relation="info",
+                    note=f"paper: {abs(pa - pb) / max(pa, pb):.3g} ('the same good tracking errors')")
+    yaw = (float(ours["preview"][2]), PAPER_TABLE_I["δyaw"][0])
+    res.verdict = NOT_REPRODUCIBLE
+    res.reason = ("the paper's quadrotor matrices are not published, and this stand-in differs from the paper's model "
+                  f"by orders of magnitude (‖δyaw‖₂ under (15): {yaw[0]:.3g} here, {yaw[1]:.5g} in Table I): a "
+                  "stand-in can neither refute nor confirm the paper's own simulation; its numbers are reported "
+                  f"beside the paper's (input energy (17)/(15): {ratio:.7g} here over the inputs both laws compute "
+                  f"from the same reference samples, {paper_ratio:.4g} in Table I)")
     tj = trajs["extrapolation"]
-    step = max(1, tj.x.shape[0] // 400)
+    step_ = max(1, tj.x.shape[0] // 400)
     res.details["plots"] = [{"title": f"Tracked outputs under (17): {lab}", "kind": "line",
-                             "x": tj.t[::step].tolist(),
-                             "series": {"reference": tj.reference[::step, j].tolist(),
-                                        "output": tj.y_r[::step, j].tolist()},
+                             "x": tj.t[::step_].tolist(),
+                             "series": {"reference": tj.reference[::step_, j].tolist(),
+                                        "output": tj.y_r[::step_, j].tolist()},
                              "xlabel": "t [s]", "ylabel": lab} for j, lab in enumerate(p.output_labels)]
-    return _verdict_from_measurements(res, "a Table I claim does not hold on this model")
+    return res
 
 
 #: sample at which the test step of extrapolation_energy jumps from 0 to r∞
 _STEP_AT = 10
 
 
+def energy_about_steady_state(tracker, traj) -> tuple[float, float]:
+    """(Σ‖u_k − u∞‖², Σ‖e_k − e∞‖²) over the samples both laws compute alike (:func:`compared_inputs`), with
+    (x∞, u∞) the steady state of the reference's last value r_K and e∞ = C_r x∞ − r_K ((23); 0 for r ≤ m).
+
+    About the steady state, the sums converge once the reference settles, so their ratio between two laws does
+    not depend on how long the simulation runs (Σ‖u‖² grows like K‖u∞‖² and dilutes any difference)."""
+    r_end = traj.reference[-1]
+    x_inf, u_inf = steady_state(tracker, r_end)
+    e_inf = tracker.problem.Cr @ x_inf - r_end
+    u, e = compared_inputs(traj)
+    return float(np.sum((u - u_inf) ** 2)), float(np.sum((e - e_inf) ** 2))
+
+
 @check("extrapolation_energy", claim="Section IV: for smooth references (17) tracks as well as (15) without "
        "significant increase in input energy; for step-like references the input energy increases significantly.",
-       equations="(17)", needs="tracker")
+       equations="(17)", needs="tracker", kind="theorem")
 def extrapolation_energy(variant, res, tr):
-    """Smooth/step is decided by the measured extrapolation error of the reference (``qp.extrapolation_error``,
-    the criterion of ``preview_optimality_gap``), not by its name; "significant" is
-    :data:`~lqt_verify.tolerances.SIGNIFICANT_INCREASE`."""
-    from ..qp import extrapolation_error
+    """Smooth/step is decided by the measured extrapolation error of the reference (``extrapolation_error``, the
+    criterion of ``preview_optimality_gap``), not by its name.
 
-    p = variant.problem
-    dt = p.dt or 1.0
+    "Significant" is the paper's word, undefined: no threshold of ours grades it. Graded is only the sharp part
+    of the step claim, that the energy *increases* (ratio > 1); the smooth ratios are reported beside the paper's
+    own evidence (Table I: +87 % pitch energy on a ramp-then-hold reference, called "not significant"). The
+    verdict is ``conditional`` (the claim holds in the paper's reading of "significant"), or ``refuted`` when a
+    step-like reference needs no more energy under (17) at all.
+    """
+    from ..references import extrapolation_error
+
     rows = []
-    smooth_ok, step_ok, seen_smooth, seen_step = True, True, False, False
     K = variant.horizon
     refs = dict(variant.references)
     if not any(np.isfinite(e := extrapolation_error(r)) and e >= 0.5 for r in refs.values()):
         refs["step at k = %d" % _STEP_AT] = step(K + 1, variant.r_const, start=_STEP_AT)  # a step-like test signal
-    limit = 1 + tol.SIGNIFICANT_INCREASE
+    paper = paper_table1_energy_ratios()
+    paper_max = max(v for k, v in paper.items() if k.startswith("δ"))
+    smooth_ratios, step_ms = [], []
     for name, ref in refs.items():
         xerr = extrapolation_error(ref)
         if not np.isfinite(xerr) or np.max(np.abs(ref - ref[0])) == 0:
@@ -484,39 +783,45 @@ def extrapolation_energy(variant, res, tr):
         steplike = xerr >= 0.5  # a jump: the second difference is of the size of the reference's range
         if not (smooth or steplike):
             continue
-        a = simulate(p, tr, ref, variant.x0, law="preview")
-        b = simulate(p, tr, ref, variant.x0, law="extrapolation")
-        ea = float(np.sum(two_norm_trapezoid(a.u, dt) ** 2))
-        eb = float(np.sum(two_norm_trapezoid(b.u, dt) ** 2))
-        na = float(np.linalg.norm(two_norm_trapezoid(a.e, dt)))
-        nb = float(np.linalg.norm(two_norm_trapezoid(b.e, dt)))
-        ratio = eb / max(ea, 1e-300)
-        rows.append([name, "smooth" if smooth else "step-like", xerr, ea, eb, ratio, na, nb])
+        a = simulate(variant.problem, tr, ref, variant.x0, law="preview")
+        b = simulate(variant.problem, tr, ref, variant.x0, law="extrapolation")
+        ea, na = energy_about_steady_state(tr, a)
+        eb, nb = energy_about_steady_state(tr, b)
+        ratio = eb / ea if ea > 0 else (np.inf if eb > 0 else 1.0)
+        eratio = float(np.sqrt(nb / na)) if na > 0 else (np.inf if nb > 0 else 1.0)
+        rows.append([name, "smooth" if smooth else "step-like", xerr, ea, eb, ratio, np.sqrt(na), np.sqrt(nb)])
         if smooth:
-            seen_smooth = True
-            m1 = res.measure(f"[{name}] input energy (17)/(15)", ratio, limit,
-                             note=f"smooth (extrapolation error {xerr:.2g}): no significant increase claimed")
-            m2 = res.measure(f"[{name}] tracking-error norm (17)/(15)", nb / max(na, 1e-300), limit,
-                             note="smooth: 'the same good tracking performance' claimed")
-            smooth_ok &= bool(m1.passed) and bool(m2.passed)
+            res.measure(f"[{name}] Σ‖u − u∞‖² (17)/(15)", ratio, relation="info",
+                        note=f"smooth (extrapolation error {xerr:.2g}); the paper calls up to {paper_max:.3g} "
+                             "(Table I, δpitch) 'not significant'")
+            res.measure(f"[{name}] ‖e − e∞‖ (17)/(15)", eratio, relation="info",
+                        note="smooth: 'the same good tracking performance' claimed")
+            smooth_ratios.append((name, ratio))
         else:
-            seen_step = True
-            m = res.measure(f"[{name}] input energy (17)/(15)", ratio, limit, ">",
-                            note=f"step-like (extrapolation error {xerr:.2g}): significant increase claimed")
-            step_ok &= bool(m.passed)
-    res.details["tables"] = [{"title": "Input energy Σ‖u‖² and error norms, (15) vs (17)",
+            step_ms.append(res.measure(f"[{name}] Σ‖u − u∞‖² (17)/(15)", ratio, 1.0, ">",
+                                       note=f"step-like (extrapolation error {xerr:.2g}): an increase is claimed "
+                                            "('significant' is not graded)"))
+    for k, v in paper.items():
+        res.measure(f"paper's Table I: {k}", v, relation="info", note="called 'not significant' in Section VI")
+    res.details["tables"] = [{"title": "Input energy Σ‖u − u∞‖² and error norms ‖e − e∞‖, (15) vs (17) "
+                                       "(inputs k < K − 1)",
                               "columns": ["reference", "kind", "extrapolation error", "energy (15)", "energy (17)",
                                           "ratio", "‖e‖ (15)", "‖e‖ (17)"],
                               "rows": rows}]
-    if not (seen_smooth or seen_step):
+    if not (smooth_ratios or step_ms):
         res.verdict = NOT_APPLICABLE
         res.reason = "the variant has no step or smooth reference to compare"
         return res
-    if smooth_ok and step_ok:
-        res.verdict = CONFIRMED
-    else:
+    smooth_txt = ", ".join(f"{n}: {v:.4g}" for n, v in smooth_ratios) or "none"
+    step_txt = ", ".join(f"{m.name.split(']')[0][1:]}: {m.value:.4g}" for m in step_ms) or "none"
+    if any(m.passed is False for m in step_ms):
         res.verdict = REFUTED
-        res.reason = ("on a smooth reference (17) needs significantly more input energy or tracks worse than (15)"
-                      if not smooth_ok else
-                      "a step reference does not increase the input energy significantly under (17)")
+        res.reason = (f"on a step-like reference (17) needs no more input energy than (15) ({step_txt}): the "
+                      "claimed increase does not occur")
+    else:
+        res.verdict = CONDITIONAL
+        res.reason = (f"input energy (17)/(15) about the steady state — smooth references: {smooth_txt}; step-like: "
+                      f"{step_txt}. Whether an increase is 'significant' is the paper's undefined word: its own "
+                      f"Table I shows {100 * (paper_max - 1):.0f} % more pitch energy on a ramp-then-hold reference "
+                      "and calls it 'not significant', so the claim holds only in that reading")
     return res
