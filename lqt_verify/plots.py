@@ -143,7 +143,9 @@ def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labe
     for ax in axes:
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, framealpha=0.7)
-    fig.tight_layout()
+    # fixed margins (room for the legends on the right) instead of tight_layout, which costs a second
+    # full text-layout pass per figure: measured, it was a third of the report's rendering time
+    fig.subplots_adjust(left=0.08, right=0.72, top=0.95, bottom=0.08, hspace=0.12)
     return figure_to_svg(fig)
 
 
@@ -179,5 +181,5 @@ def generic_plot(spec: Mapping) -> str:
     ax.grid(True, lw=0.3, which="both")
     if spec.get("series"):
         ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.13, right=0.97, top=0.90, bottom=0.16)  # fixed margins: see tracking_plot
     return figure_to_svg(fig)
