@@ -1,4 +1,6 @@
-"""The claim of Section IV that law (15) makes the centralized cost (8) finite and optimal.
+"""The claim of Section IV that law (15) minimizes the centralized cost (8) ("… will be finite and so, the
+solution optimal"). Finiteness alone, for r ≤ m, is walked through by proofs/literal_cost_8_finite.py; for
+r > m the paper calls the problem unsolvable, so both are not-applicable there.
 
 Run:  python proofs/literal_cost_8.py --model dc-motor
       python proofs/literal_cost_8.py --model double-integrator --horizons 50 100 200 400 800
@@ -39,9 +41,13 @@ def main(argv=None) -> int:
     var = load_variant_arg(args.model)
     p = var.problem
     pr = ProofPrinter(f"Literal centralized cost (8) on '{var.name}' (n={p.n}, m={p.m}, r={p.r})",
-                      "for a constant reference, law (15) makes J_c of (8) finite and is its minimizer "
+                      "for a constant reference, law (15) is the minimizer of J_c of (8) "
                       "(Section IV: 'the centralized cost functional (8) with the resulting control law (15) "
                       "will be finite and so, the solution optimal').")
+    if p.r > p.m:
+        return pr.verdict("not-applicable", f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable; (8) is "
+                          "infinite along (15) there (its summand tends to ½e∞ᵀQ2e∞ ≠ 0), so 'minimizes' has no "
+                          "meaning")
     t = design(p)
     r_inf, x0 = var.r_const, var.x0
     x_inf, u_inf = steady_state(t, r_inf)
@@ -89,15 +95,21 @@ def main(argv=None) -> int:
         return pr.verdict("error", "the analytic condition and the numbers disagree: the analysis is wrong "
                           "somewhere (see the failing step)")
     if L.verdict == "bounded-optimal":
+        qs = float(np.linalg.norm(np.concatenate([cond.q, cond.s])))
+        trivial = qs <= tol.ROUNDOFF_RTOL * max(cond.scale, np.finfo(float).tiny)
         return pr.verdict("confirmed", f"(8) is bounded below; J_c(N) → J_c(law) = {L.Jc_law:.10g} and the QP "
-                          "controls converge to (15).")
-    if L.verdict == "unbounded":
-        ce = L.counterexample
-        return pr.verdict("refuted", f"J_c(N) decreases without bound (slope {L.slopes[-1]:.6g} per step): the "
-                          f"QP trajectory with N = {ce.N}, x_N = x∞ has J_c = {ce.cost:.10g} < J_c(law) = "
-                          f"{L.Jc_law:.10g}, a counterexample to the optimality of (15) for (8).")
-    return pr.verdict("refuted", f"(8) is infinite along law (15): its summand tends to ℓ∞ = {cond.ell_inf:.6g} "
-                      "≠ 0 because e∞ ≠ 0 for r > m (23).")
+                          "controls converge to (15)." + (
+                              f" It holds here only because the linear terms vanish: u∞ = 0 and ȳ∞ = C̄x∞ = 0 "
+                              f"(‖[q; s]‖ = {qs:.2g}), a property of this model and reference." if trivial else ""))
+    ce = L.counterexample
+    rel = abs(L.slopes[-1]) / max(abs(L.Jc_law), np.finfo(float).tiny)
+    over = rel * var.horizon
+    practical = "negligible" if over <= tol.LITERAL_GAIN_NEGLIGIBLE else "not negligible"
+    return pr.verdict("refuted", f"J_c(N) decreases without bound (slope {L.slopes[-1]:.6g} per step): the "
+                      f"QP trajectory with N = {ce.N}, x_N = x∞ has J_c = {ce.cost:.10g} < J_c(law) = "
+                      f"{L.Jc_law:.10g}, a counterexample to the optimality of (15) for (8). The gain per step is "
+                      f"{rel:.2g}·J_c ({over:.2g}·J_c over the model's horizon K = {var.horizon}): refuted, and "
+                      f"{practical} in practice.")
 
 
 if __name__ == "__main__":

@@ -9,8 +9,8 @@ import sys
 
 import numpy as np
 
-from lqt_verify.checks._common import partial_design
 from lqt_verify.checks.certificates import rosenbrock_rank_at_one
+from lqt_verify.design import regulator
 from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 
 
@@ -20,8 +20,10 @@ def main(argv=None) -> int:
     p = var.problem
     pr = ProofPrinter(f"rank F on '{var.name}' (r={p.r}, m={p.m})",
                       "'It can be proved that rank(F) = min(r, m)' for F = C_r (I − A + B Kx)^-1 B (Section IV).")
-    d = partial_design(p)
-    rank, s, thresh = d.rank_F()
+    reg = regulator(p)
+    if reg.F is None:
+        return pr.verdict("not-applicable", f"F of (14) cannot be formed: {reg.steady_state_error}")
+    rank, s, thresh = reg.rank_F()
     pr.step("singular values of F (threshold RANK_RTOL·max(r,m)·‖C_r‖‖(I−φ)^-1B‖)", s, thresh, None, None)
     rk, srb = rosenbrock_rank_at_one(p)
     pr.step("rank F vs rank([[A − I, B], [C_r, 0]]) − n (state feedback does not move invariant zeros)",

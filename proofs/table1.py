@@ -25,7 +25,8 @@ def main(argv=None) -> int:
     for m in res.measurements:
         pr.step(m.name, m.value, None, m.value, m.tolerance, holds=m.passed)
     pr.note("The paper's matrices are not public: our numbers come from a stand-in model (see the variant's "
-            "description), so only the qualitative claims are tested; the absolute norms are shown for comparison.")
+            "description). A stand-in can neither refute nor confirm the paper's own simulation, so the verdict on "
+            "Table I is not-reproducible; the stand-in's numbers are information beside the paper's.")
     return pr.verdict(res.verdict, res.reason)
 
 

@@ -1,4 +1,10 @@
-"""Theorem 3 (separation principle), walked through (24)–(25).
+"""Theorem 3 (separation principle), walked through (24)–(25), then beyond the linear estimator.
+
+The proof holds for the linear estimator (24) with any gain L_o (deterministic or Kalman). "Any type of state
+estimator" is tested with two nonlinear estimators (lqt_verify.estimators_nonlinear): a clipped innovation,
+which still separates (its innovation is −C A x^e, a function of the error alone), and the estimate of (24)
+projected onto a box that holds the state, whose error depends on the state and the reference — the
+counterexample. Verdict: conditional.
 
 Run:  python proofs/thm3_separation.py --model quadrotor-kalman
 """
@@ -11,6 +17,7 @@ import numpy as np
 
 from lqt_verify import design, simulate
 from lqt_verify import tolerances as tol
+from lqt_verify.checks import run_check
 from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 from lqt_verify.references import constant
 
@@ -58,9 +65,14 @@ def main(argv=None) -> int:
     t2 = simulate(p, tr, 2 * ref + 1.0, var.x0 + 1.0, estimator=est, xhat0=var.x0 + 1.0 + prior, noise=False)
     pr.step("estimation error independent of reference and state (two different runs)", xe[-1], t2.estimation_error[-1],
             float(np.max(np.abs(xe - t2.estimation_error))), tol.STEADY_STATE_RTOL * tol.scale(prior))
-    return pr.verdict("confirmed" if pr.failed == 0 else "refuted",
-                      "Shown for linear estimators of the form (24); the claim 'any type of state estimator' goes "
-                      "beyond what (25) proves.")
+    if pr.failed:
+        return pr.verdict("refuted", "separation fails already for the linear estimator (24)")
+    pr.note("\nBeyond (24): the same two-run test with nonlinear estimators (the registered check thm3_separation).")
+    res = run_check("thm3_separation", var)
+    for m in res.measurements:
+        if m.name.startswith("["):  # the nonlinear-estimator measurements
+            pr.step(f"{m.name}  [{m.note}]", None, m.value, m.value, m.tolerance, holds=m.passed)
+    return pr.verdict(res.verdict, res.reason)
 
 
 if __name__ == "__main__":

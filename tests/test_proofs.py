@@ -14,15 +14,25 @@ CASES = [
     ("thm1_stability.py", ["--model", "dc-motor"], "CONFIRMED"),
     ("thm2_zero_error.py", ["--model", "cartpole-underactuated"], "CONFIRMED"),
     ("thm2_zero_error.py", ["--model", "washout-zero-at-1"], "REFUTED"),
-    ("thm3_separation.py", ["--model", "dc-motor"], "CONFIRMED"),
+    # r = 1 < m = 2, F = 0: the paper's pinv law exists and leaves e∞ = −r∞
+    ("thm2_zero_error.py", ["--model", "washout-overactuated"], "REFUTED"),
+    # holds for (24); the projected-estimate counterexample breaks 'any type of state estimator'
+    ("thm3_separation.py", ["--model", "dc-motor"], "CONDITIONAL"),
     ("rank_F.py", ["--model", "washout-mimo"], "REFUTED"),
+    ("rank_F.py", ["--model", "washout-overactuated"], "REFUTED"),
     ("rank_F.py", ["--model", "quadruple-tank"], "CONFIRMED"),
-    ("extrapolation_17.py", ["--model", "double-integrator"], "CONFIRMED"),
-    ("ramp_error.py", ["--model", "double-integrator"], "REFUTED"),
+    # 'without significant increase' is the paper's undefined word: conditional on its reading
+    ("extrapolation_17.py", ["--model", "double-integrator"], "CONDITIONAL"),
+    # bounded ramp error (the paper's claim); the constant lag is the finding, not a refutation
+    ("ramp_error.py", ["--model", "double-integrator"], "CONFIRMED"),
+    ("ramp_error.py", ["--model", "cartpole-underactuated"], "NOT-APPLICABLE"),  # r > m: unsolvable per the paper
+    ("literal_cost_8_finite.py", ["--model", "quadruple-tank"], "CONFIRMED"),
+    ("literal_cost_8_finite.py", ["--model", "cartpole-underactuated"], "NOT-APPLICABLE"),
     ("eq9_gains.py", ["--model", "dc-motor"], "CONFIRMED"),
     # the quadrotor has 8 measured outputs but 4 tracked ones: (9) read literally with C gives a (4, 8) K_Q
     ("eq9_gains.py", ["--model", "quadrotor"], "REFUTED"),
-    ("table1.py", [], "REFUTED"),  # extrapolation uses less input energy on the stand-in (Σ‖u‖² ratio < 1)
+    # a stand-in model can neither refute nor confirm the paper's own simulation
+    ("table1.py", [], "NOT-REPRODUCIBLE"),
 ]
 
 
@@ -34,5 +44,5 @@ def test_proof_script(script, args, expect, capsys, monkeypatch):
     out = capsys.readouterr().out
     # exit code as `lqt-verify check`: 1 for a refuted (or error) verdict, 0 otherwise
     assert exc.value.code == (1 if expect == "REFUTED" else 0), out
-    assert expect in out, out
+    assert f"Verdict: {expect}\n" in out, out
     assert "Claim:" in out
