@@ -18,11 +18,13 @@ from lqt_verify import design
 from lqt_verify.checks import run_check
 from lqt_verify.errors import NumericalError
 from lqt_verify.estimation import estimator_from_poles
-from lqt_verify.results import CONFIRMED
+from lqt_verify.results import CONDITIONAL, CONFIRMED
 from lqt_verify.variants import Variant
 
 TRUE_CLAIMS = ("dare_certificate", "closed_loop_stable", "eq12_nonsingular", "thm1_stability", "thm2_zero_error",
-               "extrapolation_constant", "thm3_separation")
+               "extrapolation_constant")
+#: true for the linear estimator (24), with a projected-estimate counterexample on every system: conditional
+CONDITIONAL_CLAIMS = ("thm3_separation",)
 #: solver-backed true claims: fewer examples (each runs QPs / OCPs)
 TRUE_SOLVER_CLAIMS = ("ih_vs_centered_qp", "fh_recursion_vs_casadi")
 
@@ -55,6 +57,9 @@ def test_true_claims_are_confirmed_on_random_systems(v):
         res = run_check(cid, v)
         assert res.verdict == CONFIRMED, (cid, res.reason, [(m.name, m.value, m.tolerance) for m in res.measurements
                                                             if m.passed is False])
+    for cid in CONDITIONAL_CLAIMS:
+        res = run_check(cid, v)
+        assert res.verdict == CONDITIONAL, (cid, res.reason)
 
 
 @settings(max_examples=4)

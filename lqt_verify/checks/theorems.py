@@ -400,6 +400,8 @@ def thm3_separation(variant, res):
 
 #: random initial estimation errors tried by the projected-estimator counterexample after ±prior
 _THM3_EXTRA_PRIORS = 6
+#: clipping level of the clipped-innovation estimator, as a fraction of the largest innovation under (24)
+_CLIP_FRACTION = 0.1
 
 
 def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
@@ -420,17 +422,17 @@ def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
         return float(np.max(np.linalg.norm(ra.estimation_error - rb.estimation_error, axis=1))) / d
 
     cases = [(ref_a, variant.x0, variant.x0 + prior_err), (ref_b, x0_b, x0_b + prior_err)]
-    # clipped innovation x̂ = x̄ + L_o sat(y − C x̄), level = half the largest innovation of run a under (24)
+    # clipped innovation x̂ = x̄ + L_o sat(y − C x̄), level = a fraction of the largest innovation of run a under (24)
     lin_a = simulate_estimator_update(p, tr, ref_a, variant.x0, update=linear_update(est), C=est.C,
                                       xhat0=variant.x0 + prior_err)
     xbar_err = np.vstack([prior_err, lin_a.estimation_error[:-1] @ p.A.T])  # x̄_k − x_k = A x^e_{k−1}
     innov = np.max(np.abs(xbar_err @ est.C.T), axis=0)
-    level = np.where(innov > 0, 0.5 * innov, 1.0)
+    level = np.where(innov > 0, _CLIP_FRACTION * innov, 1.0)
     upd = clipped_innovation_update(est, level)
     ca, cb = (simulate_estimator_update(p, tr, r, x0, update=upd, C=est.C, xhat0=xh) for r, x0, xh in cases)
     m_clip = res.measure("[clipped innovation] max_k ‖x^e_k(a) − x^e_k(b)‖ / D", rel_diff(ca, cb), relation="info",
-                note=f"x̂ = x̄ + L_o sat(y − C x̄), level = ½ max|innovation| of (24); active on {ca.active_steps}/"
-                     f"{cb.active_steps} samples (runs a/b); still separates: the innovation is −C A x^e_(k−1), a "
+                note=f"x̂ = x̄ + L_o sat(y − C x̄), level = {_CLIP_FRACTION:g}·max|innovation| of (24); active on "
+                     f"{ca.active_steps}/{cb.active_steps} samples (runs a/b); still separates: the innovation is −C A x^e_(k−1), a "
                      "function of the error alone")
     # projected estimate x̂ = Π_X(x̄ + L_o(y − C x̄)) on a box X that holds every state of both runs. Whether the
     # projection engages depends on where the estimate overshoots the states' range, so a few initial estimation
