@@ -12,8 +12,10 @@ Exit codes:
 * ``report``: 0 when every report was written and no check is ``error`` -- a refutation is a
   result the report records, so it exits 0 --, 1 when a check is ``error`` or a model failed as
   a whole;
-* any sub-command: 1 for a numerical failure outside the checks (e.g. building the variant), 2 for
-  bad input or usage (a one-line message on stderr, no traceback).
+* any sub-command: 1 for a numerical failure outside the checks (e.g. building the variant) or an
+  operating-system error while writing, 2 for bad input or usage -- including a model file that is
+  missing, empty, unreadable, not UTF-8 (TOML) or has a too-large ``horizon``, and an ``--out`` that is
+  a regular file or not writable -- (always a one-line message on stderr, no traceback).
 """
 
 from __future__ import annotations
@@ -211,7 +213,7 @@ def _count(verdicts):
 
 
 def _cmd_report(args, out, argv) -> int:
-    from .runner import ModelSpec, generate_reports
+    from .runner import ModelSpec, check_out_dir, generate_reports
     from .variants import get_variant, variant_names
 
     only = _validate_only(args.only)
@@ -231,6 +233,7 @@ def _cmd_report(args, out, argv) -> int:
         specs = [ModelSpec("variant", n) for n in args.variant]
     else:
         specs = [ModelSpec("variant", n) for n in variant_names()]
+    check_out_dir(args.out)  # a file or an unwritable --out: exit 2 before any work
     t0 = time.perf_counter()
     progress = _Progress(sys.stderr, len(specs))
     summaries = generate_reports(specs, args.out, only=only, jobs=args.jobs, command=_command_line(argv),
@@ -270,6 +273,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except LQTError as exc:  # a numerical failure outside any check (e.g. building the variant)
         msg = " ".join(str(exc).split())
+        print(f"lqt-verify: failed: {type(exc).__name__}: {msg}", file=sys.stderr)
+        return EXIT_FAILED
+    except (OSError, MemoryError) as exc:  # e.g. the disk filled up while writing: one line, no traceback
+        msg = " ".join(str(exc).split()) or type(exc).__name__
         print(f"lqt-verify: failed: {type(exc).__name__}: {msg}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:  # pragma: no cover

@@ -35,11 +35,14 @@ TOML layout (see ``examples/dc_motor.toml``)::
     # ... or poles = [0.5, 0.6] (complex as "0.5+0.1j"), with optional W/V for simulated noise
 
 Without ``horizon`` the number of steps is
-:func:`lqt_verify.catalogue.settling_horizon` of the model (:math:`\rho(A - BK_x)^K \approx e^{-40}`,
+:func:`lqt_verify.design.settling_horizon` of the model (:math:`\rho(A - BK_x)^K \approx e^{-40}`,
 clipped to [50, :data:`MODEL_HORIZON_CAP`]), so a slow closed loop has settled by the end of the horizon, as Theorems 1–3
 assume; if its DARE cannot be solved, :data:`FALLBACK_HORIZON` steps are used and the variant's notes
 say so. ``horizon``, ``x0`` and ``r_const`` must be finite (``x0`` one value per state, ``r_const``
-one per tracked output).
+one per tracked output). An explicit ``horizon`` is bounded by the memory the checks would need,
+estimated as K × (n + m + r) × 8 bytes × :data:`HORIZON_MEMORY_FACTOR`: above
+:data:`MAX_HORIZON_BYTES` (2 GiB) it is a :class:`~lqt_verify.errors.ModelFileError` stating the
+estimate and the bound (a default horizon is clipped to the bound, with a note).
 
 ``.npz`` and ``.mat`` files hold the same names as arrays (strings and scalars as 0-d or
 1-element arrays); the entries of the tables are flattened as ``reference_kind``,
@@ -48,7 +51,8 @@ one per tracked output).
 three formats.
 
 Every problem with a file raises :class:`~lqt_verify.errors.ModelFileError` whose message names
-the file, the key and what was expected.
+the file, the key and what was expected: also a missing, empty, unreadable (permissions, a
+directory) or non-UTF-8 (TOML) file, and a ``.npz``/``.mat`` file without variables.
 """
 
 from __future__ import annotations
@@ -112,6 +116,16 @@ FALLBACK_HORIZON = 300
 #: user model run once, and a slow loop (e.g. A = 1, B = 0.01, R = 100, Q2 = 1: ρ(φ) = 0.999) needs
 #: ≈ 40 000 steps to reach e^-40; the simulations behind Theorems 1–3 cost O(K n²), seconds at this cap.
 MODEL_HORIZON_CAP = 50_000
+#: bytes the checks need per step and per state/input/output, as a multiple of one float64 trajectory row
+#: (K × (n + m + r) × 8 bytes): the simulations of both laws, the Schur work arrays of
+#: :func:`~lqt_verify.simulation.propagate` (complex), estimator runs and the report's copies are alive at
+#: once. Measured with tracemalloc (peak of ``run_checks`` on examples/dc_motor.toml): 62 at K = 2·10⁴,
+#: 49 at K = 8·10⁴; 64 is the stated round-up.
+HORIZON_MEMORY_FACTOR = 64
+#: largest estimated memory of an explicit ``horizon`` (K × (n + m + r) × 8 × HORIZON_MEMORY_FACTOR bytes):
+#: 2 GiB, e.g. K ≈ 1.05·10⁶ steps for n + m + r = 4. A larger horizon is a ModelFileError stating the estimate
+#: instead of a MemoryError traceback (or hours of run time: checks cost ≈ 4 ms per step on that model).
+MAX_HORIZON_BYTES = 2 * 1024 ** 3
 
 
 # ----------------------------------------------------------------------------- errors
@@ -129,12 +143,21 @@ def _found(value) -> str:
 
 
 # ---------------------------------------------------------------------------- readers
+def _unreadable(path, exc: OSError) -> ModelFileError:
+    return ModelFileError(f"{path}: expected a readable model file, found {exc.strerror or type(exc).__name__}")
+
+
 def _read_toml(path: Path) -> dict:
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{path}: malformed TOML (expected valid TOML syntax): {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(f"{path}: expected UTF-8 text (TOML files are UTF-8), found byte "
+                             f"0x{exc.object[exc.start]:02x} at offset {exc.start} that is not UTF-8") from None
+    except OSError as exc:
+        raise _unreadable(path, exc) from None
 
 
 def _unwrap(value):
@@ -180,8 +203,12 @@ def _read_npz(path: Path) -> dict:
     try:
         with np.load(path, allow_pickle=False) as data:
             flat = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
+    except PermissionError as exc:
+        raise _unreadable(path, exc) from None
+    except (OSError, ValueError, EOFError) as exc:
         raise ModelFileError(f"{path}: expected a NumPy .npz archive, could not read it: {exc}") from None
+    if not flat:
+        raise ModelFileError(f"{path}: expected the model's arrays (name, A, B, ...), found an archive with none")
     return _group_flat(path, flat)
 
 
@@ -190,8 +217,13 @@ def _read_mat(path: Path) -> dict:
 
     try:
         flat = scipy.io.loadmat(path, simplify_cells=True)
-    except (OSError, ValueError, TypeError, NotImplementedError) as exc:
-        raise ModelFileError(f"{path}: expected a MATLAB .mat file (v4–v7.2), could not read it: {exc}") from None
+    except PermissionError as exc:
+        raise _unreadable(path, exc) from None
+    except Exception as exc:  # noqa: BLE001 - a third-party parser on arbitrary bytes (MatReadError, ValueError, ...)
+        raise ModelFileError(f"{path}: expected a MATLAB .mat file (v4–v7.2), could not read it: "
+                             f"{type(exc).__name__}: {exc}") from None
+    if not any(not k.startswith("__") for k in flat):
+        raise ModelFileError(f"{path}: expected the model's variables (name, A, B, ...), found a .mat file with none")
     return _group_flat(path, flat)
 
 
@@ -201,15 +233,25 @@ def read_model_dict(path) -> dict:
     Raises
     ------
     ModelFileError
-        The file does not exist, has an unknown extension or cannot be parsed.
+        The file does not exist, is a directory, is empty, cannot be read (permissions), has an unknown
+        extension, is not UTF-8 (TOML), holds no variables (.npz/.mat) or cannot be parsed.
     """
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in EXTENSIONS:
         raise ModelFileError(f"{path}: expected a model file with extension {', '.join(EXTENSIONS)}, "
                              f"found {ext or 'no extension'!r}")
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise ModelFileError(f"{path}: expected an existing model file, found no such file") from None
+    except OSError as exc:
+        raise _unreadable(path, exc) from None
     if not path.is_file():
-        raise ModelFileError(f"{path}: expected an existing model file, found {'a directory' if path.is_dir() else 'no such file'}")
+        raise ModelFileError(f"{path}: expected an existing model file, found "
+                             f"{'a directory' if path.is_dir() else 'something that is not a regular file'}")
+    if st.st_size == 0:
+        raise ModelFileError(f"{path}: expected a model file, found an empty file (0 bytes)")
     reader = {".toml": _read_toml, ".npz": _read_npz, ".mat": _read_mat}[ext]
     return reader(path)
 
@@ -217,6 +259,13 @@ def read_model_dict(path) -> dict:
 # --------------------------------------------------------------------------- validation
 def _is_number(x) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
+def _is_complex(value) -> bool:
+    try:
+        return bool(np.iscomplexobj(value))
+    except (TypeError, ValueError):  # ragged or non-numeric: the float conversion reports it
+        return False
 
 
 def _check_kind(path, key: str, value, kind: str):
@@ -254,6 +303,8 @@ def _check_kind(path, key: str, value, kind: str):
     if kind == "array":
         if isinstance(value, (str, bool, Mapping)):
             raise _err(path, key, f"expected a number, a list of numbers or a list of lists, found {_found(value)}")
+        if _is_complex(value):  # never drop an imaginary part silently (.npz / .mat can hold complex arrays)
+            raise _err(path, key, f"expected real numbers, found complex values ({_found(value)})")
         try:
             arr = np.array(value, dtype=float)
         except (TypeError, ValueError):
@@ -350,13 +401,41 @@ def _finite_vector(path, key: str, arr: np.ndarray, size: int, what: str) -> np.
     return vec
 
 
+def horizon_memory(K: int, problem) -> int:
+    """Estimated bytes the checks need for a horizon of K steps: K × (n + m + r) × 8 × HORIZON_MEMORY_FACTOR."""
+    return int(K) * (problem.n + problem.m + problem.r) * 8 * HORIZON_MEMORY_FACTOR
+
+
+def max_horizon(problem) -> int:
+    """Largest horizon whose :func:`horizon_memory` is at most :data:`MAX_HORIZON_BYTES`."""
+    return MAX_HORIZON_BYTES // ((problem.n + problem.m + problem.r) * 8 * HORIZON_MEMORY_FACTOR)
+
+
+def _bytes(b: float) -> str:
+    for unit, size in (("TiB", 1024 ** 4), ("GiB", 1024 ** 3), ("MiB", 1024 ** 2)):
+        if b >= size:
+            return f"{b / size:.3g} {unit}"
+    return f"{b:.0f} bytes"
+
+
+def _bounded_horizon(path, K: int, problem) -> int:
+    """An explicit ``horizon``, or a ModelFileError stating the memory it would need and the bound."""
+    if horizon_memory(K, problem) > MAX_HORIZON_BYTES:
+        nmr = problem.n + problem.m + problem.r
+        raise _err(path, "horizon", f"expected at most {max_horizon(problem)} steps for this model, found {K}, which "
+                                    f"would need ≈ {_bytes(horizon_memory(K, problem))} (K × (n + m + r = {nmr}) × "
+                                    f"8 bytes × {HORIZON_MEMORY_FACTOR}) > the bound MAX_HORIZON_BYTES = "
+                                    f"{_bytes(MAX_HORIZON_BYTES)}")
+    return K
+
+
 def _default_horizon(problem) -> tuple[int, str]:
-    """Horizon of a file without ``horizon``: :func:`~lqt_verify.catalogue.settling_horizon`.
+    """Horizon of a file without ``horizon``: :func:`~lqt_verify.design.settling_horizon`.
 
     Returns ``(K, note)``; the note is empty unless the DARE could not be solved, in which case
     ``K`` is :data:`FALLBACK_HORIZON` (the checks then report the DARE failure themselves).
     """
-    from .catalogue import settling_horizon
+    from .design import settling_horizon
 
     try:
         K = settling_horizon(problem, cap=MODEL_HORIZON_CAP)
@@ -422,9 +501,13 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
     x0 = _finite_vector(path, "x0", vals["x0"], problem.n, "one per state")
     notes = vals.get("notes", "")
     if "horizon" in vals:
-        K = vals["horizon"]
+        K = _bounded_horizon(path, vals["horizon"], problem)
     else:
         K, why = _default_horizon(problem)
+        if horizon_memory(K, problem) > MAX_HORIZON_BYTES:
+            K, why = max_horizon(problem), (why + "; " if why else "") + (
+                f"horizon: the default horizon was clipped to {max_horizon(problem)} steps by the memory bound "
+                f"MAX_HORIZON_BYTES = {_bytes(MAX_HORIZON_BYTES)}")
         if why:
             notes = (notes + "\n" if notes else "") + why
     ref_name, ref = _reference(path, vals["reference"], K=K, r=problem.r, dt=dt)

@@ -21,7 +21,7 @@ from typing import Callable, Sequence
 from .report import ReportSummary, atomic_write_text, preload, render_error_page, safe_stem, write_index, write_report
 from .results import CheckResult
 
-__all__ = ["ModelSpec", "evaluate", "build_one", "unique_stems", "generate_reports"]
+__all__ = ["ModelSpec", "evaluate", "build_one", "unique_stems", "check_out_dir", "generate_reports"]
 
 #: at most this many distinct Python warnings raised by the checks are recorded per report
 MAX_RECORDED_WARNINGS = 50
@@ -108,16 +108,56 @@ def build_one(spec: ModelSpec, out_dir, *, stem: str, only: Sequence[str] | None
 
 
 def unique_stems(specs: Sequence[ModelSpec]) -> list[str]:
-    """One report file stem per spec, unique (case-insensitively) and never ``index``."""
-    seen: dict[str, int] = {}
+    """One report file stem per spec, unique (case-insensitively) and never ``index``.
+
+    A repeated stem gets the first free suffix ``-2``, ``-3``, …, checked against every stem already
+    taken, so models named ``a``, ``a-2``, ``a`` get ``a``, ``a-2``, ``a-3`` (not ``a-2`` twice).
+    """
+    taken: set[str] = set()
     out = []
     for s in specs:
-        stem = safe_stem(s.label)
-        if stem.lower() == "index":
-            stem = "index-model"
-        k = seen.get(stem.lower(), 0)
-        seen[stem.lower()] = k + 1
-        out.append(stem if k == 0 else f"{stem}-{k + 1}")
+        base = safe_stem(s.label)
+        if base.lower() == "index":
+            base = "index-model"
+        stem, k = base, 1
+        while stem.lower() in taken or stem.lower() == "index":
+            k += 1
+            stem = f"{base}-{k}"
+        taken.add(stem.lower())
+        out.append(stem)
+    return out
+
+
+def check_out_dir(out_dir, *, create: bool = False) -> Path:
+    """The report directory, checked to be a writable directory or creatable as one (``create``: create it).
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` is a regular file (or another non-directory), lies under a file, is not writable,
+        or cannot be created; the message names the path and what was found.
+    """
+    from .errors import InputError
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out_dir {str(out)!r}: expected a directory for the reports, found "
+                         f"{'a regular file' if out.is_file() else 'something that is not a directory'}")
+    probe = out
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"out_dir {str(out)!r}: expected a writable directory, found that {str(probe)!r} is "
+                         "a regular file, not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"out_dir {str(out)!r}: expected a writable directory, found {str(probe)!r} "
+                         "not writable (permission denied or read-only file system)")
+    if create:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"out_dir {str(out)!r}: expected a writable directory, could not create it: "
+                             f"{exc.strerror or exc}") from None
     return out
 
 
@@ -138,7 +178,7 @@ def generate_reports(specs: Sequence[ModelSpec], out_dir, *, only: Sequence[str]
     specs : sequence of ModelSpec
         The models (built-in variant names or model file paths).
     out_dir : path
-        Created if needed.
+        Created if needed (:func:`check_out_dir`: a file or an unwritable path is an InputError).
     only : sequence of str, optional
         Check ids to run (default: all registered checks).
     jobs : int, optional
@@ -151,8 +191,7 @@ def generate_reports(specs: Sequence[ModelSpec], out_dir, *, only: Sequence[str]
     list of ReportSummary
         In the order of ``specs``.
     """
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = check_out_dir(out_dir, create=True)
     t0 = time.perf_counter()
     stems = unique_stems(specs)
     jobs = max(1, int(jobs or os.cpu_count() or 1))
