@@ -115,7 +115,9 @@ def test_thm3_verdict_is_conditional_with_a_verified_counterexample(name):
         errs.append(xh - x)
         states.append(x)
     diff = float(np.max(np.linalg.norm(errs[0] - errs[1], axis=1)))
-    inside = all(np.all(x >= lo) and np.all(x <= hi) for x in states)
+    # the box is the hull of the check's own states, so they touch it: compare up to round-off of the states
+    slack = tol.STEADY_STATE_RTOL * max(float(np.max(np.abs(x))) for x in states)
+    inside = all(np.all(x >= lo - slack) and np.all(x <= hi + slack) for x in states)
     size = float(np.max(np.linalg.norm(errs[0], axis=1)))
     predicted = CONDITIONAL if diff > 1e-6 * size else None
     assert res.verdict == predicted, (res.verdict, res.reason, diff, size)

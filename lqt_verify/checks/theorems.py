@@ -7,7 +7,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .. import tolerances as tol
 from ..costs import two_norm_trapezoid
-from ..design import steady_state
+from ..design import steady_state, steady_state_error
 from ..references import constant, ramp, step
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED
 from ..simulation import LAWS, simulate
@@ -363,7 +363,7 @@ def thm3_separation(variant, res):
                 tol.STEADY_STATE_RTOL, note="(24) recursion")
     # (iii) zero steady-state error with the estimator (r ≤ m), (23) otherwise
     r_inf = variant.r_const
-    e_pred = np.zeros(p.r) if p.r <= p.m else tr.F @ np.linalg.solve(tr.F.T @ tr.F, tr.F.T @ r_inf) - r_inf
+    e_pred = np.zeros(p.r) if p.r <= p.m else steady_state_error(tr, r_inf)  # (23)
     res.measure("‖e_K − e∞‖/‖r∞‖ with the estimator (noise-free)",
                 float(np.linalg.norm(ta.e[-1] - e_pred)) / max(float(np.linalg.norm(r_inf)), 1e-300),
                 tol.STEADY_STATE_RTOL * max(1.0, tr.certificates.cond_F))
