@@ -6,7 +6,9 @@ Paths (each one the public function of its module, timed with :func:`time.perf_c
 ``design``          :func:`lqt_verify.design.design` — DARE (9) + gains (9)/(14) (independent of N)
 ``simulate``        :func:`lqt_verify.simulation.simulate`, law (15), N steps, constant reference
 ``closed_form``     ``design`` + ``simulate`` together (the closed-form path of the targets)
-``recursion_7``     :func:`lqt_verify.finite_horizon.finite_horizon` — the recursion (7)
+``recursion_7``     :func:`lqt_verify.finite_horizon.finite_horizon` — the recursion (7) (``method="auto"``:
+                    exact near N, constant gains + Schur/lfilter filters once P_k is certified)
+``recursion_7_exact`` the same with ``method="exact"`` (step by step for every k: the old path)
 ``qp_cold``         :func:`lqt_verify.qp.centered_qp` after :func:`lqt_verify.qp.clear_cache`
                     (cvxpy compile + Clarabel solve; ``compile_time``/``solve_time`` from QPResult)
 ``qp_warm``         the same compiled problem re-solved with another x0 (cvxpy Parameters)
@@ -64,7 +66,7 @@ RUNS_SOLVER = 3
 DEFAULT_BUDGET = 90.0
 GIB = 1024 ** 3
 
-FAST_PATHS = ("design", "simulate", "closed_form", "recursion_7")
+FAST_PATHS = ("design", "simulate", "closed_form", "recursion_7", "recursion_7_exact")
 QP_PATHS = ("qp_cold", "qp_warm")
 
 # ---------------------------------------------------------------------------------------- targets
@@ -76,6 +78,9 @@ TARGET_COMPILE_OVER_SOLVE = 1.0
 TARGET_SPEEDUP = 50.0
 #: the machine's memory
 TARGET_100K_BYTES = 24 * GIB
+#: finite_horizon (7) / closed form (design + simulate) on the quadrotor at N = 16000 must be at most 5 (issue 11)
+TARGET_FH_OVER_CLOSED = 5.0
+N_FH = 16000
 
 
 # ======================================================================================== models
@@ -160,7 +165,17 @@ def _fast_ops(problem, x0, r_inf, N):
         "simulate": lambda: simulate(problem, tr, ref, x0, law="preview"),
         "closed_form": lambda: simulate(problem, design(problem), ref, x0, law="preview"),
         "recursion_7": lambda: finite_horizon(problem, ref, x0),
+        "recursion_7_exact": lambda: finite_horizon(problem, ref, x0, method="exact"),
     }
+
+
+def _fh_info(fast, exact) -> dict:
+    """How ``finite_horizon`` evaluated (7) in the timed case, and its agreement with ``method="exact"``."""
+    from lqt_verify.tolerances import rel_diff
+
+    return {"fh_method": fast.method, "fh_converged_index": fast.converged_index,
+            "fh_convergence_measure": fast.convergence_measure,
+            "fh_u_rel_diff_vs_exact": rel_diff(fast.u, exact.u), "fh_x_rel_diff_vs_exact": rel_diff(fast.x, exact.x)}
 
 
 def _time_runs(fn, runs):
@@ -208,10 +223,12 @@ def measure_group(spec: dict) -> dict:
 def _run_group(group, problem, x0, x0b, r_inf, N, runs, cold_runs, trace, out):
     if group == "fast":
         ops = _fast_ops(problem, x0, r_inf, N)
+        last = {}
         for name, fn in ops.items():
-            ts, _ = _time_runs(fn, runs)
+            ts, last[name] = _time_runs(fn, runs)
             out[name] = {"times": ts, "median": _median(ts), "runs": runs,
                          "py_peak_bytes": _traced(fn) if trace else None}
+        out["recursion_7"].update(_fh_info(last["recursion_7"], last["recursion_7_exact"]))
         return
     if group == "qp":
         from lqt_verify import qp
@@ -416,7 +433,8 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
     -------
     ratios : dict
         ``growth[path] = t(16000)/t(2000)`` (or the largest measured pair, labelled),
-        ``qp_over_closed[path][N]``, ``compile_over_solve[path][N]``.
+        ``qp_over_closed[path][N]``, ``compile_over_solve[path][N]``, ``fh_over_closed[path][N]`` (the
+        recursion (7), ``auto`` and ``exact``, over the closed form).
     targets : list of dict
         ``name``, ``measured``, ``limit``, ``passed`` (True/False/None = not measured), ``detail``; a
         growth target whose large N was skipped has ``measured`` None, ``passed`` None and the power-law
@@ -445,6 +463,9 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
                 if N in sN.entries[p] and N in closed and sN.entries[p][N].get("median")} for p in qp_paths}
     cos = {p: {N: e["compile_time"] / e["solve_time"] for N, e in sN.entries.get(p, {}).items()
                if e.get("compile_time") is not None and e.get("solve_time")} for p in QP_PATHS}
+    fh = {p: {N: sN.entries[p][N]["median"] / closed[N]["median"] for N in Ns
+              if N in sN.entries[p] and N in closed and sN.entries[p][N].get("median")}
+          for p in ("recursion_7", "recursion_7_exact") if p in sN.entries}
     targets = []
     for path in sorted(sN.entries):
         g = growth.get(path)
@@ -489,6 +510,21 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
                         "detail": f"cheapest QP/OCP path {cheapest}: {cands[cheapest]:.4f} s; design + simulate "
                                   f"{c8:.4f} s; ratio {sp:.1f} (all: "
                                   + ", ".join(f"{p} {t / c8:.1f}x" for p, t in sorted(cands.items())) + ")"})
+    Nf = N_FH if N_FH in Ns else Ns[-1]
+    r7 = fh.get("recursion_7", {}).get(Nf)
+    if r7 is not None:
+        e7 = sN.entries["recursion_7"][Nf]
+        rx = fh.get("recursion_7_exact", {}).get(Nf)
+        how = (f"P_k certified converged at k = {e7['fh_converged_index']} (‖Δ‖/‖P‖ = "
+               f"{e7['fh_convergence_measure']:.1e}), exact steps k >= that"
+               if e7.get("fh_method") == "converged" else f"evaluated {e7.get('fh_method')} (no certificate)")
+        targets.append({"name": f"finite_horizon <= {TARGET_FH_OVER_CLOSED:g}x closed form at N = {Nf} (quadrotor)",
+                        "measured": r7, "limit": TARGET_FH_OVER_CLOSED, "passed": r7 <= TARGET_FH_OVER_CLOSED,
+                        "detail": f"finite_horizon {e7['median']:.4f} s / design + simulate {closed[Nf]['median']:.4f} s"
+                                  f" = {r7:.2f}; {how}; method='exact' "
+                                  + ("not measured" if rx is None else f"{rx:.2f}x")
+                                  + f"; u vs exact {e7['fh_u_rel_diff_vs_exact']:.1e}, x vs exact "
+                                    f"{e7['fh_x_rel_diff_vs_exact']:.1e}"})
     if extra is not None:
         if "error" in extra:
             targets.append({"name": f"centered QP at N = {N_100K} within 24 GiB", "measured": None,
@@ -502,7 +538,7 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
                                       f"{extra['compile_time']:.1f} s, Clarabel {extra['solve_time']:.1f} s), peak "
                                       f"RSS {gib:.2f} GiB (process), +{extra['rss_delta_bytes'] / GIB:.2f} GiB "
                                       f"during the solve, primal residual {extra['primal_residual']:.1e}"})
-    return {"growth": growth, "qp_over_closed": over, "compile_over_solve": cos}, targets
+    return {"growth": growth, "qp_over_closed": over, "compile_over_solve": cos, "fh_over_closed": fh}, targets
 
 
 # ========================================================================================= output
@@ -555,6 +591,8 @@ def format_report(result: dict) -> str:
         out.append(f"  {path:<16} / closed_form: " + ", ".join(f"N={N}: {v:.1f}" for N, v in sorted(d.items())))
     for path, d in sorted(ra["compile_over_solve"].items()):
         out.append(f"  cvxpy compile/solve {path}: " + ", ".join(f"N={N}: {v:.3f}" for N, v in sorted(d.items())))
+    for path, d in sorted(ra.get("fh_over_closed", {}).items()):
+        out.append(f"  {path:<16} / closed_form: " + ", ".join(f"N={N}: {v:.2f}" for N, v in sorted(d.items())))
     out.append("\n== targets ==")
     for t in result["targets"]:
         verdict = {True: "PASS", False: "FAIL", None: "NOT MEASURED"}[t["passed"]]
@@ -639,6 +677,9 @@ def render_html(result: dict) -> str:
     for path, d in sorted(ra["compile_over_solve"].items()):
         parts.append(f"<tr><td class='l'>cvxpy compile / solve, {e(path)}</td><td class='l'>"
                      + e(", ".join(f"N={N}: {v:.3f}" for N, v in sorted(d.items()))) + "</td></tr>")
+    for path, d in sorted(ra.get("fh_over_closed", {}).items()):
+        parts.append(f"<tr><td class='l'>{e(path)} / closed_form</td><td class='l'>"
+                     + e(", ".join(f"N={N}: {v:.2f}" for N, v in sorted(d.items()))) + "</td></tr>")
     parts.append("</table>")
     x = result.get("qp_100k")
     if x:
@@ -705,7 +746,8 @@ def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k:
         "ratios": {"growth": ratios["growth"],
                    "qp_over_closed": {p: {str(k): v for k, v in d.items()} for p, d in ratios["qp_over_closed"].items()},
                    "compile_over_solve": {p: {str(k): v for k, v in d.items()}
-                                          for p, d in ratios["compile_over_solve"].items()}},
+                                          for p, d in ratios["compile_over_solve"].items()},
+                   "fh_over_closed": {p: {str(k): v for k, v in d.items()} for p, d in ratios["fh_over_closed"].items()}},
         "ratios_raw": ratios,
         "targets": targets,
     }

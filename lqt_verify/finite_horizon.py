@@ -48,8 +48,9 @@ class FiniteHorizonSolution:
     converged_index: int | None = None
     """the k at which ‖P_k − P‖/‖P‖ <= ``convergence_tolerance`` was certified (None: never within N)"""
     convergence_measure: float | None = None
-    """the measured ‖Δ‖_F/‖P_k‖_F at ``converged_index`` (Δ: Newton correction of P_k towards the DARE
-    solution P), or the last measured value when not certified (None: never measured)"""
+    """the measured max(‖Δ‖_F/‖P_k‖_F, ‖δK‖_F/‖K_x‖_F) at ``converged_index`` (Δ: Newton correction of P_k
+    towards the DARE solution P, δK = G⁻¹BᵀΔφ the gain change it implies), or the last measured value when not
+    certified (None: never measured)"""
     convergence_tolerance: float = tol.FH_CONVERGED_RTOL
     input_reduction: float | None = None
     """None, or ‖B V₂‖₂/‖B‖₂ when the inputs were reduced to range(Bᵀ) (see :func:`finite_horizon`)"""
@@ -86,13 +87,15 @@ def _largest_finite(M) -> float:
 
 
 def _newton_correction(A, B, Q, R, Pk) -> float:
-    """‖Δ‖_F / ‖P_k‖_F for the Newton (Kleinman–Hewer) step Δ of the DARE (9) from P_k.
+    """max(‖Δ‖_F/‖P_k‖_F, ‖δK‖_F/‖K‖_F) for the Newton (Kleinman–Hewer) step Δ of the DARE (9) from P_k.
 
     With :math:`K = (R + B^T P_k B)^{-1} B^T P_k A`, :math:`\\varphi = A - BK` and the residual
     :math:`\\mathcal R = Q + A^T P_k \\varphi - P_k`, Δ solves the Stein equation
     :math:`\\Delta = \\varphi^T \\Delta \\varphi + \\mathcal R`; Newton's method converges quadratically to the
-    stabilizing solution P, so :math:`\\|P_k - P\\| = \\|\\Delta\\| + O(\\|\\Delta\\|^2)`. Returns inf when
-    ρ(φ) >= 1 (P_k is not yet in the region where the estimate applies).
+    stabilizing solution P, so :math:`\\|P_k - P\\| = \\|\\Delta\\| + O(\\|\\Delta\\|^2)`; the gain changes by
+    :math:`\\delta K = G^{-1} B^T \\Delta \\varphi` to first order, which can be far larger relative to K than Δ is
+    relative to P (a K that is small against G⁻¹BᵀPφ). Returns inf when ρ(φ) >= 1 (P_k is not yet in the
+    region where the estimate applies).
     """
     from scipy.linalg import solve_discrete_lyapunov
 
@@ -106,7 +109,11 @@ def _newton_correction(A, B, Q, R, Pk) -> float:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # scipy's LinAlgWarning for a nilpotent φ; the result is checked below
         D = solve_discrete_lyapunov(phi.T, res)
-    val = float(np.linalg.norm(D) / max(np.linalg.norm(Pk), np.finfo(float).tiny))
+    tiny = np.finfo(float).tiny
+    # the first-order change of K_x from P_k to P_k + Δ: δK = G⁻¹Bᵀ Δ φ
+    dK = np.linalg.solve(G, B.T @ D @ phi)
+    val = max(float(np.linalg.norm(D) / max(np.linalg.norm(Pk), tiny)),
+              float(np.linalg.norm(dK) / max(np.linalg.norm(K), tiny)))
     return val if np.isfinite(val) else float("inf")
 
 
@@ -245,7 +252,9 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     the DARE solution P of (9): the Newton (Kleinman–Hewer) correction Δ of P_k, solving
     :math:`\\Delta = \\varphi_k^T \\Delta \\varphi_k + (Q + A^T P_k \\varphi_k - P_k)`, satisfies
     :math:`\\|\\Delta\\|_F \\le` ``FH_CONVERGED_RTOL`` :math:`\\cdot \\|P_k\\|_F` (:math:`\\|P_k - P\\| = \\|\\Delta\\|
-    + O(\\|\\Delta\\|^2)`). Below that index k_c the gains are constant (P_k := P_{k_c}), the adjoint
+    + O(\\|\\Delta\\|^2)`) and the gain change it implies, :math:`\\delta K = G_k^{-1} B^T \\Delta \\varphi_k`,
+    satisfies :math:`\\|\\delta K\\|_F \\le` ``FH_CONVERGED_RTOL`` :math:`\\cdot \\|K_{x_k}\\|_F`. Below that index
+    k_c the gains are constant (P_k := P_{k_c}), the adjoint
     :math:`SR_k = Q\\tilde x_k + \\varphi^T SR_{k+1}` is a time-invariant filter over reversed time and the
     closed loop :math:`x_{k+1} = \\varphi x_k + B v_k` a time-invariant filter forward; both are evaluated by
     :func:`lqt_verify.simulation.propagate` (complex Schur basis, :func:`scipy.signal.lfilter`). The steps
@@ -292,9 +301,7 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     N = ref.shape[0] - 1
     if N < 1:
         raise ShapeError(f"reference: expected at least 2 rows (r_0 … r_N with N >= 1), found {ref.shape[0]}")
-    x0 = v.as_array("x0", x0, ndim=1)
-    if x0.shape != (problem.n,):
-        raise ShapeError(f"x0: expected shape ({problem.n},), found {x0.shape}")
+    x0 = v.as_vector("x0", x0, problem.n)
     T = None
     leak = None
     try:
@@ -326,7 +333,8 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     if kc is not None:
         used = "converged"
         note = (f"exact recursion (7) for k = {kc} … {N - 1}; P_{kc} certified converged "
-                f"(Newton correction ‖Δ‖/‖P‖ = {meas:.2e} <= {tol.FH_CONVERGED_RTOL:.0e}); constant gains and "
+                f"(Newton correction: max(‖Δ‖/‖P‖, ‖δK‖/‖K‖) = {meas:.2e} <= {tol.FH_CONVERGED_RTOL:.0e}); constant "
+                f"gains and "
                 f"time-invariant filters (Schur + lfilter) for k = 0 … {kc - 1}")
     else:
         used = "exact"
@@ -337,7 +345,8 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
                     "(no convergence certificate attempted)")
         else:
             note = (f"exact recursion (7) for every k = 0 … {N - 1}: P_k not certified converged within N = {N} "
-                    f"steps (last Newton correction ‖Δ‖/‖P‖ = {meas:.2e} at k = {out['measured_at']}, tolerance "
+                    f"steps (last Newton correction max(‖Δ‖/‖P‖, ‖δK‖/‖K‖) = {meas:.2e} at k = {out['measured_at']}, "
+                    f"tolerance "
                     f"{tol.FH_CONVERGED_RTOL:.0e})")
     if T is not None:
         note += (f"; inputs reduced to u = T a (rank B = {T.shape[1]} < m = {problem.m}, "

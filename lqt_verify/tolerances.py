@@ -156,9 +156,9 @@ LAW_COINCIDENCE_RTOL = 1e-9
 #: fixed point the map contracts by ≈ ρ(φ)², so the distance to P is ≤ stop/(1 − ρ²)
 VALUE_ITERATION_STOP = 1e-13
 #: finite_horizon (7): P_k counts as converged to the DARE solution P ("at round-off", ≈ 45 eps) when the
-#: Newton (Kleinman–Hewer) correction Δ of P_k (‖P_k + Δ − P‖ = O(‖Δ‖²)) has ‖Δ‖_F <= this · ‖P_k‖_F; from there
-#: on the gains are constant and the rest of (7) is a time-invariant filter (measured floor of ‖Δ‖/‖P‖ on the
-#: catalogue: <= 3e-16)
+#: Newton (Kleinman–Hewer) correction Δ of P_k (‖P_k + Δ − P‖ = O(‖Δ‖²)) has ‖Δ‖_F <= this · ‖P_k‖_F and the
+#: gain change it implies, δK = G⁻¹BᵀΔφ, has ‖δK‖_F <= this · ‖K_x‖_F; from there on the gains are constant and
+#: the rest of (7) is a time-invariant filter (measured floor of ‖Δ‖/‖P‖ on the catalogue: <= 3e-16)
 FH_CONVERGED_RTOL = 1e-14
 #: finite_horizon(method="auto") vs method="exact" and vs an independent sparse KKT solve of (3) (issue 11)
 FH_AGREEMENT_RTOL = 1e-12

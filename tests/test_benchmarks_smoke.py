@@ -62,6 +62,14 @@ def test_ratios_and_targets_follow_from_the_measurements(result):
                                rtol=1e-12)
     np.testing.assert_allclose(raw["qp_over_closed"]["qp_warm"][40],
                                e["qp_warm"]["40"]["median"] / e["closed_form"]["40"]["median"], rtol=1e-12)
+    np.testing.assert_allclose(raw["fh_over_closed"]["recursion_7"][40],
+                               e["recursion_7"]["40"]["median"] / e["closed_form"]["40"]["median"], rtol=1e-12)
+    (fh,) = [t for t in result["targets"] if t["name"].startswith("finite_horizon <=")]
+    assert "N = 40" in fh["name"] and fh["passed"] == (fh["measured"] <= fh["limit"])
+    assert fh["measured"] == raw["fh_over_closed"]["recursion_7"][40]
+    # how (7) was evaluated is recorded with the timing, and agrees with method="exact"
+    r7 = e["recursion_7"]["40"]
+    assert r7["fh_method"] in ("exact", "converged") and r7["fh_u_rel_diff_vs_exact"] <= tol.FH_AGREEMENT_RTOL
     names = [t["name"] for t in result["targets"]]
     assert any(n.startswith("cvxpy compile") for n in names)
     assert any(n.startswith("closed form") for n in names)

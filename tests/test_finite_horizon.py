@@ -283,3 +283,28 @@ def test_unknown_method_is_an_input_error():
 
     with pytest.raises(InputError, match=r"method: expected one of \('auto', 'exact'\), found 'fast'"):
         finite_horizon(double_integrator().problem, np.zeros((5, 1)), np.zeros(2), method="fast")
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_auto_equals_exact_on_random_problems(case):
+    """Random problems (stable and unstable A, r = m, r > m, r < m), N = 300: method="auto" equals
+    method="exact" to FH_AGREEMENT_RTOL, and is no farther from the independent KKT solve than the exact
+    recursion is (the fast evaluation adds nothing to the recursion's own rounding)."""
+
+    @given(tracking_problems(case, max_n=5), st.integers(0, 2**31 - 1))
+    def run(p, seed):
+        rng = np.random.default_rng(seed)
+        N = 300
+        ref = 0.1 * np.cumsum(rng.standard_normal((N + 1, p.r)), axis=0)
+        x0 = rng.standard_normal(p.n)
+        fast = finite_horizon(p, ref, x0)
+        exact = finite_horizon(p, ref, x0, method="exact")
+        d = max(tol.rel_diff(getattr(fast, f), getattr(exact, f)) for f in FIELDS)
+        assert d <= tol.FH_AGREEMENT_RTOL, (fast.note, d)
+        if fast.converged_index is not None:
+            assert fast.convergence_measure <= tol.FH_CONVERGED_RTOL
+        x, u, _ = kkt_solution(p, ref, x0)
+        assert tol.rel_diff(fast.u, u) <= tol.rel_diff(exact.u, u) + tol.FH_AGREEMENT_RTOL
+        assert tol.rel_diff(fast.x, x) <= tol.rel_diff(exact.x, x) + tol.FH_AGREEMENT_RTOL
+
+    run()
