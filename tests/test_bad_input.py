@@ -1,0 +1,370 @@
+"""The bad-input table of issue 10: every malformed input raises a specific typed error whose message names it.
+
+Each row is (id, call, error class, message pattern). The calls cover the kinds of bad input of issue 10 —
+shapes, NaN/inf, complex arrays, non-symmetric or indefinite weights, wrong labels, bad references, bad
+estimator gains and covariances, a tracker used with another problem or plant, bad laws — and the command
+line cases are checked for exit code 2 with a one-line message and no traceback.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqt_verify import Estimator, TrackingProblem, cli, design, simulate
+from lqt_verify import errors as E
+from lqt_verify.estimation import estimator_from_gain, estimator_from_poles, kalman_estimator
+from lqt_verify.modelfile import dump_model
+from lqt_verify.references import as_reference, constant, make_reference, ramp, ramp_then_hold, sinusoid, step
+from lqt_verify.simulation import propagate
+
+#: the README double integrator with a measured position (C) for the estimator rows
+GOOD = dict(A=[[1.0, 0.1], [0.0, 1.0]], B=[[0.005], [0.1]], Cr=[[1.0, 0.0]], C=[[1.0, 0.0]], Q1=[0.0, 1.0],
+            Q2=[10.0], R=[0.1])
+#: a two-input, two-output variant (for 2 × 2 weights)
+GOOD2 = dict(A=[[1.0, 0.1], [0.0, 0.9]], B=[[1.0, 0.0], [0.0, 1.0]], Cr=np.eye(2), C=np.eye(2), Q1=[0.0, 0.0],
+             Q2=[1.0, 1.0], R=[1.0, 1.0])
+
+
+def _with(base=GOOD, **changes):
+    kw = dict(base)
+    kw.update(changes)
+    return kw
+
+
+@lru_cache(maxsize=None)
+def _p():
+    return TrackingProblem(**GOOD)
+
+
+@lru_cache(maxsize=None)
+def _t():
+    return design(_p())
+
+
+def _est():
+    return Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]])
+
+
+def _ref(K=10):
+    return constant(K + 1, 1.0)
+
+
+def _sim(**kw):
+    args = dict(problem=_p(), tracker=_t(), reference=_ref(), x0=np.zeros(2))
+    args.update(kw)
+    return simulate(args.pop("problem"), args.pop("tracker"), args.pop("reference"), args.pop("x0"), **args)
+
+
+def _problem(**changes):
+    return lambda: TrackingProblem(**_with(**changes))
+
+
+def _problem2(**changes):
+    return lambda: TrackingProblem(**_with(GOOD2, **changes))
+
+
+class _Obj:
+    pass
+
+
+CZ = np.array([[1.0 + 0j, 0.1], [0.0, 1.0]])  # complex dtype, zero imaginary part: still rejected
+
+BAD = [
+    # --- complex arrays: a NotRealError naming the matrix, never a dropped imaginary part
+    ("A-complex", _problem(A=[[1.0 + 1e-3j, 0.1], [0.0, 1.0]]), E.NotRealError, r"^A: expected a real numeric array, found complex dtype"),
+    ("A-complex-zero-imag", _problem(A=CZ), E.NotRealError, r"^A: expected a real .* complex128 \(largest \|imaginary part\| 0\)"),
+    ("B-complex", _problem(B=np.array([[0.005], [0.1j]])), E.NotRealError, r"^B: expected a real numeric array"),
+    ("Cr-complex", _problem(Cr=[[1.0j, 0.0]]), E.NotRealError, r"^Cr: expected a real numeric array"),
+    ("C-complex", _problem(C=np.array([[1.0, 0.0]], dtype=np.complex64)), E.NotRealError, r"^C: expected a real .*complex64"),
+    ("Q1-complex", _problem(Q1=[0.0, 1.0 + 2j]), E.NotRealError, r"^Q1: expected a real numeric array"),
+    ("Q2-complex-scalar", _problem(Q2=10j), E.NotRealError, r"^Q2: expected a real number, found complex 10j"),
+    ("R-complex", _problem(R=[0.1 + 0j]), E.NotRealError, r"^R: expected a real numeric array"),
+    ("A-complex-objects", _problem(A=np.array([[1.0, 0.1], [0.0, complex(1, 1)]], dtype=object)), E.NotRealError, r"^A: expected a real"),
+    # --- NaN / inf
+    ("A-nan", _problem(A=[[np.nan, 0.1], [0.0, 1.0]]), E.NotFiniteError, r"^A: expected finite entries, found 1 NaN/inf entry"),
+    ("B-inf", _problem(B=[[np.inf], [0.1]]), E.NotFiniteError, r"^B: expected finite entries"),
+    ("Cr-nan", _problem(Cr=[[np.nan, 0.0]]), E.NotFiniteError, r"^Cr: expected finite entries"),
+    ("C-inf", _problem(C=[[1.0, -np.inf]]), E.NotFiniteError, r"^C: expected finite entries"),
+    ("Q2-nan", _problem(Q2=[np.nan]), E.NotFiniteError, r"^Q2: expected finite entries"),
+    ("R-inf", _problem(R=[np.inf]), E.NotFiniteError, r"^R: expected finite entries"),
+    ("dt-nan", _problem(dt=float("nan")), E.ShapeError, r"^dt: expected a positive finite number, found nan"),
+    ("dt-complex", _problem(dt=0.1j), E.ShapeError, r"^dt: expected a positive real number, found complex"),
+    # --- shapes
+    ("A-not-square", _problem(A=[[1.0, 0.1, 0.0], [0.0, 1.0, 0.0]]), E.ShapeError, r"^A: expected a square matrix, found shape \(2, 3\)"),
+    ("B-rows", _problem(B=[[0.005], [0.1], [0.0]]), E.ShapeError, r"^B: expected shape \(2, any\), found \(3, 1\)"),
+    ("Cr-cols", _problem(Cr=[[1.0, 0.0, 0.0]]), E.ShapeError, r"^Cr: expected shape \(any, 2\), found \(1, 3\)"),
+    ("A-object", _problem(A=[[_Obj(), 0.0], [0.0, 1.0]]), E.ShapeError, r"^A: expected a numeric array"),
+    ("Q1-length", _problem(Q1=[1.0, 1.0, 1.0]), E.ShapeError, r"^Q1: expected a diagonal of length 2"),
+    # --- weights: non-symmetric, indefinite
+    ("Q1-asymmetric", _problem(Q1=[[1.0, 0.5], [0.0, 1.0]]), E.NotSymmetricError, r"^Q1: expected a symmetric matrix"),
+    ("Q1-indefinite", _problem(Q1=[[1.0, 0.0], [0.0, -0.5]]), E.NotDefiniteError, r"^Q1: expected a positive semidefinite matrix, found smallest eigenvalue -0\.5"),
+    ("Q2-indefinite-2x2", _problem2(Q2=[[1.0, 2.0], [2.0, 1.0]]), E.NotDefiniteError, r"^Q2: expected a positive semidefinite matrix, found smallest eigenvalue -1"),
+    ("R-singular", _problem(R=[0.0]), E.NotDefiniteError, r"^R: expected a positive definite matrix, found smallest eigenvalue 0"),
+    ("R-asymmetric-2x2", _problem2(R=[[1.0, 0.3], [0.0, 1.0]]), E.NotSymmetricError, r"^R: expected a symmetric matrix"),
+    # --- labels
+    ("state-labels-str", _problem(state_labels="ab"), E.ShapeError, r"^state_labels: expected a sequence of 2 label strings, found the single string 'ab'"),
+    ("output-labels-str-r1", _problem(output_labels="y"), E.ShapeError, r"^output_labels: expected a sequence of 1 label strings, found the single string 'y'"),
+    ("input-labels-count", _problem(input_labels=("u1", "u2")), E.ShapeError, r"^input_labels: expected 1 labels, found 2"),
+    ("state-labels-int", _problem(state_labels=3), E.ShapeError, r"^state_labels: expected a sequence of 2 label strings, found int"),
+    ("state-labels-non-str", _problem(state_labels=("x", 2)), E.ShapeError, r"^state_labels: expected label strings, found int 2"),
+    ("state-labels-2d", _problem(state_labels=np.array([["a"], ["b"]])), E.ShapeError, r"^state_labels: .* array of shape \(2, 1\)"),
+    # --- references: NaN/inf/complex parameters named, bad kinds and shapes
+    ("step-value-nan", lambda: step(10, np.nan), E.NotFiniteError, r"^value: expected finite entries"),
+    ("step-start-nan", lambda: step(10, 1.0, start=np.nan), E.NotFiniteError, r"^start: expected finite entries"),
+    ("step-initial-inf", lambda: step(10, 1.0, initial=np.inf), E.NotFiniteError, r"^initial: expected finite entries"),
+    ("ramp-slope-inf", lambda: ramp(10, -np.inf), E.NotFiniteError, r"^slope: expected finite entries"),
+    ("ramp-offset-nan", lambda: ramp(10, 1.0, offset=[np.nan]), E.NotFiniteError, r"^offset: expected finite entries"),
+    ("ramp-start-nan", lambda: ramp(10, 1.0, start=np.nan), E.NotFiniteError, r"^start: expected finite entries"),
+    ("hold-nan", lambda: ramp_then_hold(10, 1.0, hold=np.nan), E.NotFiniteError, r"^hold: expected finite entries"),
+    ("hold-before-start", lambda: ramp_then_hold(10, 1.0, hold=2, start=5), E.InputError, r"^hold: expected hold >= start"),
+    ("sinusoid-amplitude-nan", lambda: sinusoid(10, np.nan, period=4), E.NotFiniteError, r"^amplitude: expected finite entries"),
+    ("sinusoid-period-nan", lambda: sinusoid(10, 1.0, period=np.nan), E.NotFiniteError, r"^period: expected finite entries"),
+    ("sinusoid-period-zero", lambda: sinusoid(10, 1.0, period=0.0), E.InputError, r"^period: expected positive"),
+    ("sinusoid-phase-inf", lambda: sinusoid(10, 1.0, period=4, phase=np.inf), E.NotFiniteError, r"^phase: expected finite entries"),
+    ("constant-complex", lambda: constant(10, [1.0 + 1j]), E.NotRealError, r"^value: expected a real numeric array"),
+    ("step-value-string", lambda: step(10, "one"), E.ShapeError, r"^value: expected a numeric array, found str"),
+    ("step-dt-nan", lambda: step(10, 1.0, dt=np.nan), E.ShapeError, r"^dt: expected a positive finite number, found nan"),
+    ("n-samples-zero", lambda: step(0, 1.0), E.ShapeError, r"^n_samples: expected a positive integer, found 0"),
+    ("n-samples-float", lambda: constant(2.5, 1.0), E.ShapeError, r"^n_samples: expected a positive integer, found 2\.5"),
+    ("r-zero", lambda: step(10, 1.0, r=0), E.ShapeError, r"^r: expected a positive integer number of tracked outputs"),
+    ("value-count", lambda: step(5, [1.0, 2.0, 3.0], r=2), E.ShapeError, r"^value: expected a scalar or 2 values"),
+    ("kind-unknown", lambda: make_reference("square-wave", 10, 1, value=1.0), E.InputError, r"^reference kind: expected one of"),
+    ("kind-missing-param", lambda: make_reference("ramp", 10, 1, value=1.0), E.InputError, r"expected parameter 'slope'"),
+    ("kind-bad-param", lambda: make_reference("step", 10, 1, value=1.0, slope=2.0), E.InputError, r"^reference step: bad parameters"),
+    ("reference-columns", lambda: as_reference(np.zeros((5, 2)), 1), E.ShapeError, r"^reference: expected shape \(K \+ 1, 1\)"),
+    ("reference-nan", lambda: as_reference([[0.0], [np.nan]], 1), E.NotFiniteError, r"^reference: expected finite entries"),
+    ("reference-complex", lambda: as_reference(np.ones((3, 1)) * 1j, 1), E.NotRealError, r"^reference: expected a real"),
+    ("reference-3d", lambda: as_reference(np.zeros((3, 1, 1)), 1), E.ShapeError, r"^reference: expected an array with 1 or 2 dimension"),
+    # --- simulate: laws, x0, seed
+    ("law-unknown", lambda: _sim(law="Preview"), E.InputError, r"^law: expected one of \('preview', 'extrapolation'\)"),
+    ("law-none", lambda: _sim(law=None), E.InputError, r"^law: expected one of"),
+    ("tracker-control-law", lambda: _t().control(np.zeros(2), [1.0], [1.0], [1.0], law="extrapolate"), E.InputError, r"^law: expected 'preview' \(15\) or 'extrapolation' \(17\)"),
+    ("x0-shape", lambda: _sim(x0=np.zeros(3)), E.ShapeError, r"^x0: expected shape \(2,\), found \(3,\)"),
+    ("x0-nan", lambda: _sim(x0=[0.0, np.nan]), E.NotFiniteError, r"^x0: expected finite entries"),
+    ("x0-complex", lambda: _sim(x0=[1j, 0.0]), E.NotRealError, r"^x0: expected a real numeric array"),
+    ("reference-string", lambda: _sim(reference="ramp"), E.ShapeError, r"^reference: expected a numeric array, found str"),
+    ("seed-string", lambda: _sim(seed="7"), E.InputError, r"^seed: expected an integer or None, found str"),
+    ("xhat0-shape", lambda: _sim(estimator=_est(), xhat0=np.zeros(3)), E.ShapeError, r"^xhat0: expected shape \(2,\)"),
+    ("xhat0-nan", lambda: _sim(estimator=_est(), xhat0=[np.nan, 0.0]), E.NotFiniteError, r"^xhat0: expected finite entries"),
+    # --- a tracker used with another problem or plant
+    ("tracker-type", lambda: _sim(tracker="K"), E.InputError, r"^tracker: expected a Tracker from design\(problem\), found str"),
+    ("problem-type", lambda: _sim(problem=GOOD), E.InputError, r"^problem: expected a TrackingProblem, found dict"),
+    ("problem-other-A", lambda: _sim(problem=_p().replace(A=[[1.0, 0.1], [0.0, 0.9]])), E.ProblemMismatchError, r"^problem: expected tracker\.problem .*found a different A \(‖ΔA‖/‖A‖ = .*plant="),
+    ("problem-other-R", lambda: _sim(problem=_p().replace(R=[0.2])), E.ProblemMismatchError, r"found a different R"),
+    ("problem-without-C", lambda: _sim(problem=_p().replace(C=None)), E.ProblemMismatchError, r"found C missing where tracker\.problem has one"),
+    ("problem-dimensions", lambda: _sim(problem=TrackingProblem(**GOOD2)), E.ProblemMismatchError, r"^problem: expected tracker\.problem's dimensions \(n, m, r\) = \(2, 1, 1\), found \(2, 2, 2\)"),
+    ("plant-type", lambda: _sim(plant=GOOD), E.InputError, r"^plant: expected a TrackingProblem"),
+    ("plant-dimensions", lambda: _sim(plant=TrackingProblem(**GOOD2)), E.ProblemMismatchError, r"^plant: expected the dimensions \(n, m, r\) = \(2, 1, 1\)"),
+    ("plant-C-shape", lambda: _sim(estimator=_est(), plant=_p().replace(C=np.eye(2))), E.ProblemMismatchError, r"^plant: expected a measured-output matrix C of shape \(1, 2\)"),
+    # the law designed for B = [0.005, 0.1] applied to a plant with the input's sign reversed: unstable
+    ("plant-diverges", lambda: _sim(reference=_ref(5000), plant=_p().replace(B=[[-0.005], [-0.1]])), E.SimulationDivergedError, r"^x: the simulation diverged: non-finite x_k from k = \d+ of K = 5000"),
+    # --- estimators: gains, covariances, poles
+    ("estimator-type", lambda: _sim(estimator="kalman"), E.InputError, r"^estimator: expected an Estimator"),
+    ("estimator-n", lambda: _sim(estimator=Estimator(C=[[1.0, 0.0, 0.0]], L=[[0.5], [1.0], [0.0]])), E.ProblemMismatchError, r"^estimator: expected an estimator of n = 2 states"),
+    ("estimator-unstable-in-simulate", lambda: _sim(estimator=Estimator(C=[[1.0, 0.0]], L=[[0.0], [0.0]])), E.UnstableEstimatorError, r"^L: expected the estimation-error matrix \(I − L_o C\)A of \(24\) to be stable, found spectral radius ρ = 1 "),
+    ("estimator-L-shape", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5]]), E.ShapeError, r"^L: expected shape \(2, 1\), found \(1, 1\)"),
+    ("estimator-L-nan", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5], [np.nan]]), E.NotFiniteError, r"^L: expected finite entries"),
+    ("estimator-L-complex", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5], [1j]]), E.NotRealError, r"^L: expected a real numeric array"),
+    ("estimator-C-inf", lambda: Estimator(C=[[np.inf, 0.0]], L=[[0.5], [1.0]]), E.NotFiniteError, r"^C: expected finite entries"),
+    ("estimator-W-negative", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]], W=[-1.0, 1.0]), E.NotDefiniteError, r"^W: expected a positive semidefinite matrix, found smallest eigenvalue -1"),
+    ("estimator-W-size", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]], W=[1.0, 1.0, 1.0]), E.ShapeError, r"^W: expected a diagonal of length 2"),
+    ("estimator-V-asymmetric", lambda: Estimator(C=np.eye(2), L=np.eye(2), V=[[1.0, 0.5], [0.0, 1.0]]), E.NotSymmetricError, r"^V: expected a symmetric matrix"),
+    ("estimator-V-nan", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]], V=[np.nan]), E.NotFiniteError, r"^V: expected finite entries"),
+    ("estimator-kind", lambda: Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]], kind="magic"), E.InputError, r"^kind: expected one of \('given', 'poles', 'kalman'\)"),
+    ("estimator-error-matrix-A", lambda: _est().error_matrix(np.eye(3)), E.ShapeError, r"^A: expected shape \(2, 2\), found \(3, 3\)"),
+    ("gain-unstable", lambda: estimator_from_gain(_p(), np.zeros((2, 1))), E.UnstableEstimatorError, r"spectral radius ρ = 1 .*given gain"),
+    ("gain-shape", lambda: estimator_from_gain(_p(), np.zeros((2, 2))), E.ShapeError, r"^L: expected shape \(2, 1\)"),
+    ("gain-W-indefinite", lambda: estimator_from_gain(_p(), [[0.5], [1.0]], W=[[1.0, 0.0], [0.0, -1.0]]), E.NotDefiniteError, r"^W: expected a positive semidefinite"),
+    ("poles-outside", lambda: estimator_from_poles(_p(), [0.5, 1.2]), E.UnstableEstimatorError, r"^poles: expected estimator poles inside the unit circle, found 1\.2"),
+    ("poles-nan", lambda: estimator_from_poles(_p(), [0.5, np.nan]), E.NotFiniteError, r"^poles: expected finite estimator poles"),
+    ("poles-count", lambda: estimator_from_poles(_p(), [0.5]), E.ShapeError, r"^poles: expected 2 estimator poles, found shape \(1,\)"),
+    ("poles-without-C", lambda: estimator_from_poles(_p().replace(C=None), [0.5, 0.6]), E.ShapeError, r"^C: expected a measured-output matrix"),
+    ("kalman-V-singular", lambda: kalman_estimator(_p(), W=[1.0, 1.0], V=[0.0]), E.NotDefiniteError, r"^V: expected a positive definite matrix"),
+    ("kalman-W-indefinite", lambda: kalman_estimator(_p(), W=[1.0, -1.0], V=[1.0]), E.NotDefiniteError, r"^W: expected a positive semidefinite"),
+    ("kalman-W-complex", lambda: kalman_estimator(_p(), W=[1.0 + 0j, 1.0], V=[1.0]), E.NotRealError, r"^W: expected a real numeric array"),
+    # --- propagate (the closed-loop propagation behind simulate)
+    ("propagate-phi", lambda: propagate(np.zeros((2, 3)), np.zeros((3, 2)), np.zeros(2)), E.ShapeError, r"^phi: expected a square matrix"),
+    ("propagate-drive", lambda: propagate(np.eye(2) * 0.5, np.zeros((3, 3)), np.zeros(2)), E.ShapeError, r"^drive: expected shape \(K, 2\)"),
+    ("propagate-x0-nan", lambda: propagate(np.eye(2) * 0.5, np.zeros((3, 2)), [np.nan, 0.0]), E.NotFiniteError, r"^x0: expected finite entries"),
+]
+
+
+@pytest.mark.parametrize("call, exc, pattern", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_bad_input(call, exc, pattern):
+    with pytest.raises(exc, match=pattern) as info:
+        call()
+    # the error is the package's: an input error is a ValueError, a numerical one a RuntimeError, never both
+    assert isinstance(info.value, E.LQTError)
+    assert isinstance(info.value, ValueError) != isinstance(info.value, RuntimeError)
+
+
+def test_table_size():
+    assert len(BAD) >= 60 and len({b[0] for b in BAD}) == len(BAD)
+
+
+# ------------------------------------------------------------------------------------------------ command line
+#: a small valid model; each CLI case below breaks one thing about the file or the output directory
+MODEL = {"name": "di", "dt": 0.1, "A": [[1, 0.1], [0, 1]], "B": [[0.005], [0.1]], "Cr": [[1, 0]], "Q1": [0, 1],
+         "Q2": [10], "R": [0.1], "x0": [0, 0], "horizon": 50, "reference": {"kind": "step", "value": 1.0, "start": 5}}
+
+
+def _model(tmp_path, name="di.toml", **changes) -> Path:
+    data = dict(MODEL)
+    data.update(changes)
+    return dump_model(data, tmp_path / name)
+
+
+def _raw(tmp_path, name, content: bytes) -> Path:
+    path = tmp_path / name
+    path.write_bytes(content)
+    return path
+
+
+def _npz(tmp_path, **arrays) -> Path:
+    path = tmp_path / "m.npz"
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    return path
+
+
+def _mat_without_variables(tmp_path) -> Path:
+    import scipy.io
+
+    path = tmp_path / "novars.mat"
+    scipy.io.savemat(path, {})
+    return path
+
+
+def _complex_npz(tmp_path) -> Path:
+    path = _model(tmp_path, name="c.npz")
+    data = dict(np.load(path))
+    data["A"] = data["A"].astype(complex)
+    with open(path, "wb") as fh:
+        np.savez(fh, **data)
+    return path
+
+
+CLI_BAD = [
+    # (id, builds the argv from tmp_path, words in the one-line message)
+    ("horizon-1e9", lambda d: ["check", "--model", str(_model(d, horizon=1e9))],
+     ["key 'horizon'", "expected at most", "would need ≈", "MAX_HORIZON_BYTES"]),
+    ("horizon-1e9-report", lambda d: ["report", "--model", str(_model(d, horizon=10 ** 9)), "--out", str(d / "r")],
+     ["key 'horizon'", "TiB"]),
+    ("empty-mat", lambda d: ["check", "--model", str(_raw(d, "empty.mat", b""))], ["empty.mat", "empty file (0 bytes)"]),
+    ("empty-toml", lambda d: ["check", "--model", str(_raw(d, "empty.toml", b""))], ["empty.toml", "empty file"]),
+    ("garbage-mat", lambda d: ["check", "--model", str(_raw(d, "junk.mat", b"\x00\x01 not a mat file" * 20))],
+     ["junk.mat", "expected a MATLAB .mat file"]),
+    ("mat-without-variables", lambda d: ["check", "--model", str(_mat_without_variables(d))],
+     ["novars.mat", "found a .mat file with none"]),
+    ("npz-without-arrays", lambda d: ["check", "--model", str(_npz(d))], ["m.npz", "found an archive with none"]),
+    ("npz-complex-A", lambda d: ["check", "--model", str(_complex_npz(d))], ["key 'A'", "complex"]),
+    ("toml-latin1", lambda d: ["check", "--model", str(_raw(d, "latin1.toml", 'name = "Müller"\n'.encode("latin-1")))],
+     ["latin1.toml", "expected UTF-8 text", "0xfc"]),
+    ("toml-utf16", lambda d: ["check", "--model", str(_raw(d, "u16.toml", 'name = "x"\n'.encode("utf-16")))],
+     ["u16.toml", "expected UTF-8 text"]),
+    ("model-is-directory", lambda d: ["check", "--model", str((d / "dir.toml").mkdir() or d / "dir.toml")],
+     ["dir.toml", "found a directory"]),
+    ("model-missing", lambda d: ["report", "--model", str(d / "nope.mat"), "--out", str(d / "r")],
+     ["nope.mat", "no such file"]),
+    ("reference-start-nan", lambda d: ["check", "--model", str(_model(d, reference={"kind": "step", "value": 1.0,
+                                                                                     "start": float("nan")}))],
+     ["key 'reference.start'", "finite"]),
+    ("labels-string", lambda d: ["check", "--model", str(_model(d, state_labels="ab"))],
+     ["key 'state_labels'", "expected 2 labels, found 1"]),
+    ("out-is-a-file", lambda d: ["report", "--model", str(_model(d)), "--out", str(_raw(d, "out.txt", b"x"))],
+     ["out.txt", "expected a directory for the reports, found a regular file"]),
+    ("out-under-a-file", lambda d: ["report", "--model", str(_model(d)), "--out", str(_raw(d, "f", b"x") / "sub")],
+     ["expected a writable directory", "is a regular file"]),
+]
+
+
+def _run(capsys, argv):
+    code = cli.main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_line(err: str) -> str:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+@pytest.mark.parametrize("build, words", [c[1:] for c in CLI_BAD], ids=[c[0] for c in CLI_BAD])
+def test_cli_bad_input_exits_2_with_one_line(capsys, tmp_path, build, words):
+    argv = build(tmp_path)
+    code, _, err = _run(capsys, argv)
+    line = _one_line(err)
+    assert code == 2, err
+    assert line.startswith("lqt-verify: error: ")
+    for w in words:
+        assert w in line, line
+    assert not (tmp_path / "r").exists()  # nothing is written for a bad input
+
+
+def test_cli_unreadable_model_file(capsys, tmp_path, monkeypatch):
+    """An unreadable file (permission denied) is a one-line error. Root reads any file, so the denial is
+    injected at ``open``; the chmod version runs only for an unprivileged user."""
+    import builtins
+
+    path = _model(tmp_path)
+    real_open = builtins.open
+
+    def denying_open(file, *a, **k):
+        if Path(file) == path:
+            raise PermissionError(13, "Permission denied", str(file))
+        return real_open(file, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", denying_open)
+    code, _, err = _run(capsys, ["check", "--model", str(path)])
+    assert code == 2
+    line = _one_line(err)
+    assert str(path) in line and "expected a readable model file, found Permission denied" in line
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "geteuid") or __import__("os").geteuid() == 0,
+                    reason="root can read and write regardless of permissions")
+def test_cli_permissions_for_real(capsys, tmp_path):  # pragma: no cover - not run as root
+    path = _model(tmp_path)
+    path.chmod(0)
+    code, _, err = _run(capsys, ["check", "--model", str(path)])
+    assert code == 2 and "Permission denied" in _one_line(err)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    path.chmod(0o644)
+    code, _, err = _run(capsys, ["report", "--model", str(path), "--out", str(ro / "r")])
+    assert code == 2 and "not writable" in _one_line(err)
+
+
+def test_cli_out_not_writable(capsys, tmp_path, monkeypatch):
+    """A directory the user cannot write to (``os.access`` says no, as for a read-only file system)."""
+    import os
+
+    target = tmp_path / "locked"
+    target.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, *a, **k: False if Path(p) == target else real_access(p, mode))
+    code, _, err = _run(capsys, ["report", "--model", str(_model(tmp_path)), "--out", str(target / "reports")])
+    assert code == 2
+    line = _one_line(err)
+    assert "expected a writable directory" in line and "not writable" in line
+    assert list(target.iterdir()) == []
+
+
+@pytest.mark.parametrize("case", ["horizon", "latin1"])
+def test_cli_bad_input_subprocess_has_no_traceback(tmp_path, case):
+    """The real process: exit status 2, a single stderr line, no traceback."""
+    path = _model(tmp_path, horizon=1e9) if case == "horizon" else _raw(tmp_path, "l.toml", "name = 'é'".encode("latin-1"))
+    exe = Path(sys.executable).parent / "lqt-verify"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lqt_verify.cli"]
+    proc = subprocess.run(cmd + ["check", "--model", str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
