@@ -16,14 +16,15 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["figure_to_svg", "eigenvalue_plot", "tracking_plot", "generic_plot", "downsample", "MAX_POINTS"]
+__all__ = ["pyplot", "figure_to_svg", "eigenvalue_plot", "tracking_plot", "generic_plot", "downsample", "MAX_POINTS"]
 
 #: maximum number of points drawn per series
 MAX_POINTS = 300
 _counter = itertools.count()
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -36,7 +37,7 @@ def figure_to_svg(fig) -> str:
     """Render ``fig`` to an inline SVG fragment and close it."""
     import matplotlib
 
-    plt = _plt()
+    plt = pyplot()
     buf = io.StringIO()
     salt = f"lqt{next(_counter)}x{id(fig):x}"
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": salt}):
@@ -78,7 +79,7 @@ def eigenvalue_plot(groups: Mapping[str, Sequence[complex]], *, title: str = "Ei
     ``groups`` maps a legend label (e.g. ``"open loop A"``, ``"closed loop A − B Kx"``,
     ``"estimator (I − L_o C) A"``) to its eigenvalues.
     """
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.6, 4.2))
     th = np.linspace(0, 2 * np.pi, 361)
     ax.plot(np.cos(th), np.sin(th), color="0.6", lw=0.8, label="unit circle")
@@ -113,7 +114,7 @@ def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labe
     ``trajectories`` maps a law name (``"preview (15)"``, ``"extrapolation (17)"``) to a
     :class:`~lqt_verify.simulation.Trajectory` simulated on the same reference.
     """
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(9.6, 6.6), sharex=True)
     styles = ["-", "--", ":"]
     first = next(iter(trajectories.values()))
@@ -155,7 +156,7 @@ def generic_plot(spec: Mapping) -> str:
     ``kind`` is ``"line"``, ``"semilogy"`` or ``"loglog"``. Non-positive values are dropped from
     log axes (they cannot be drawn); non-finite values are dropped everywhere.
     """
-    plt = _plt()
+    plt = pyplot()
     kind = spec.get("kind", "line")
     if kind not in ("line", "semilogy", "loglog"):
         raise ValueError(f"plot kind: expected 'line', 'semilogy' or 'loglog', found {kind!r}")

@@ -466,7 +466,7 @@ def render_error_page(name: str, error: str, tb: str, *, command: str | None = N
 
 def preload() -> None:
     """Import matplotlib and compile the templates now (so that forked workers inherit them)."""
-    from .plots import _plt
+    from .plots import pyplot
 
-    _plt()
+    pyplot()
     _env()

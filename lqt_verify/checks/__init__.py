@@ -27,78 +27,15 @@ Report conventions for ``CheckResult.details`` (rendered generically by the HTML
 
 from __future__ import annotations
 
-import functools
 import time
 import traceback
 from typing import Callable, Iterable
 
-from ..results import ERROR, NOT_APPLICABLE, CheckResult
+from ..results import ERROR, CheckResult
 from .preconditions import Precondition
+from .registry import CHECKS, PRECONDITIONS, check
 
-__all__ = ["check", "CHECKS", "check_ids", "run_check", "run_checks", "Precondition"]
-
-#: id -> (function, claim in words, equations)
-CHECKS: dict[str, tuple[Callable, str, str]] = {}
-#: id -> the preconditions declared with the check (see :mod:`lqt_verify.checks.preconditions`)
-PRECONDITIONS: dict[str, tuple[Precondition, ...]] = {}
-
-
-def check(check_id: str, *, claim: str, equations: str, needs: str | None = None,
-          applies: tuple[Precondition, ...] = (), kind: str = ""):
-    """Decorator registering a check under ``check_id``; the registered callable takes ``(model)``.
-
-    ``model`` is a :class:`~lqt_verify.variants.Variant` or an :class:`~lqt_verify.evaluation.Evaluation`;
-    the decorated function always receives the evaluation (which reads like the variant: ``ev.problem``,
-    ``ev.x0`` …), a fresh result for ``check_id`` (verdict ``error`` until it sets one) and, with ``needs``,
-    what it depends on — taken from the evaluation, so computed once per model for every check alike:
-
-    * ``needs=None``: ``fn(ev, res)``;
-    * ``needs="tracker"``: ``fn(ev, res, tracker)`` with ``ev.tracker``; when the tracker of (9)/(14) does
-      not exist the result is ``not-applicable`` with the reason and ``fn`` is not called;
-    * ``needs="partial"``: ``fn(ev, res, partial)`` with a
-      :class:`~lqt_verify.checks._common.PartialDesign` (P, Kx, φ, F even where (14) fails); when the DARE
-      itself fails the result stays ``error`` with the reason.
-
-    ``applies`` lists :class:`~lqt_verify.checks.preconditions.Precondition` s tested before anything is
-    computed: the first that fails makes the result ``not-applicable`` with its reason.
-    """
-    if needs not in (None, "tracker", "partial"):
-        raise ValueError(f"needs: expected None, 'tracker' or 'partial', found {needs!r}")
-    applies = tuple(applies)
-    for pre in applies:
-        if not isinstance(pre, Precondition):
-            raise TypeError(f"applies: expected Precondition objects, found {type(pre).__name__}")
-
-    def deco(fn):
-        if check_id in CHECKS:
-            raise ValueError(f"check {check_id!r} registered twice")
-
-        @functools.wraps(fn)
-        def run(model):
-            from ..evaluation import evaluation_of
-            from ._common import new_result, partial_design_or_error, tracker_or_na
-
-            ev = evaluation_of(model)
-            res = new_result(check_id)
-            for pre in applies:
-                why = pre.unmet(ev)
-                if why is not None:
-                    res.verdict = NOT_APPLICABLE
-                    res.reason = why
-                    return res
-            if needs is None:
-                return fn(ev, res)
-            dep = tracker_or_na(ev, res) if needs == "tracker" else partial_design_or_error(ev, res)
-            return res if dep is None else fn(ev, res, dep)
-
-        CHECKS[check_id] = (run, claim, equations)
-        from ..results import register_kind  # what the claim is: a key of lqt_verify.results.KINDS
-
-        register_kind(check_id, kind)
-        PRECONDITIONS[check_id] = applies
-        return run
-
-    return deco
+__all__ = ["check", "CHECKS", "PRECONDITIONS", "check_ids", "run_check", "run_checks", "Precondition"]
 
 
 def _load() -> None:

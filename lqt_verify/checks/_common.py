@@ -9,17 +9,8 @@ import numpy as np
 from ..design import Regulator, Tracker
 from ..errors import NumericalError
 from ..results import NOT_APPLICABLE, CheckResult
-from . import CHECKS
 
-__all__ = ["new_result", "PartialDesign", "partial_design", "partial_design_or_error", "tracker_or_na"]
-
-
-def new_result(check_id: str) -> CheckResult:
-    """A result for ``check_id`` with the registered claim/equations; verdict to be set by the check."""
-    from ..results import ERROR
-
-    _, claim, eqs = CHECKS[check_id]
-    return CheckResult(id=check_id, claim=claim, equations=eqs, verdict=ERROR)
+__all__ = ["PartialDesign", "partial_design", "partial_design_or_error", "tracker_or_na"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,7 @@ from ..errors import InputError
 from ..problem import TrackingProblem
 from ..references import constant
 from ..simulation import simulate
-from .qp_common import QPResult, _cached, _solve, _stagewise, _sym, _u_scale, primal_residual
+from .qp_common import QPResult, cached_problem, solve_qp, stagewise, symmetrized, u_scale, primal_residual
 
 __all__ = ["centered_cost", "centered_qp", "CenteredAgreement", "centered_agreement"]
 
@@ -96,10 +96,10 @@ def _build_centered(problem: TrackingProblem, tracker: Tracker, N: int, terminal
       to ≈ 1e-10 instead of 2e-15 — four decades inside QP_RTOL; ``_DUAL_SHIFT = 0`` disables it.
     """
     n = problem.n
-    G, nx, nu = _stagewise(problem, N)
-    PN = sp.csr_matrix(_sym(tracker.P)) if terminal == "cost" else sp.csr_matrix((n, n))
-    H = sp.block_diag([sp.kron(sp.eye(N), sp.csr_matrix(_sym(problem.Q))), PN,
-                       sp.kron(sp.eye(N), sp.csr_matrix(_sym(problem.R)))], format="csc")
+    G, nx, nu = stagewise(problem, N)
+    PN = sp.csr_matrix(symmetrized(tracker.P)) if terminal == "cost" else sp.csr_matrix((n, n))
+    H = sp.block_diag([sp.kron(sp.eye(N), sp.csr_matrix(symmetrized(problem.Q))), PN,
+                       sp.kron(sp.eye(N), sp.csr_matrix(symmetrized(problem.R)))], format="csc")
     rho = float(tracker.certificates.spectral_radius)
     decades = N * -math.log10(rho) if 0.0 < rho < 1.0 else (math.inf if rho == 0.0 else 0.0)
     shift = decades >= _SHIFT_DECADES and (terminal == "cost" or N >= n)
@@ -160,7 +160,7 @@ def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *
     N = as_horizon("N", N)
     x0 = as_vector("x0", x0, problem.n)
     x_inf, u_inf = steady_state(tracker, as_vector("r_inf", r_inf, problem.r))
-    (prob, z, d0, g), hit = _cached((id(problem), id(tracker), N, "centered-" + terminal), (problem, tracker),
+    (prob, z, d0, g), hit = cached_problem((id(problem), id(tracker), N, "centered-" + terminal), (problem, tracker),
                                     lambda: _build_centered(problem, tracker, N, terminal))
     # the centered problem is homogeneous in δx0 (minimizer linear, value quadratic): solve it for
     # δx0/σ, σ = max|δx0|, so that the compiled shift c of _build_centered is relative to the data
@@ -169,7 +169,7 @@ def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *
     if sigma == 0.0:
         sigma = 1.0
     d0.value = dx0 / sigma
-    status, iters, ct, st = _solve(prob, what=f"centered QP (N = {N}, terminal = {terminal})",
+    status, iters, ct, st = solve_qp(prob, what=f"centered QP (N = {N}, terminal = {terminal})",
                                    solver_options=solver_options)
     n, m = problem.n, problem.m
     zv = z.value
@@ -223,7 +223,7 @@ def centered_agreement(problem: TrackingProblem, tracker: Tracker, r_inf, x0, ho
     r_inf = as_vector("r_inf", r_inf, problem.r)
     Nmax = max(hs)
     law = simulate(problem, tracker, constant(Nmax + 1, r_inf, r=problem.r), x0, law="preview")
-    sc = _u_scale(law.u)
+    sc = u_scale(law.u)
     res, du = [], []
     profile = None
     for N in hs:

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..problem import TrackingProblem
 from ..references import constant
 from ..simulation import simulate
-from .qp_common import QPResult, _cached, _factor, _rows, _solve, _u_scale, primal_residual
+from .qp_common import QPResult, cached_problem, psd_factor, param_rows, solve_qp, u_scale, primal_residual
 
 __all__ = ["literal_cost_qp", "LiteralCondition", "literal_cost_condition", "LiteralLadder", "literal_cost_ladder"]
 
@@ -31,7 +31,7 @@ __all__ = ["literal_cost_qp", "LiteralCondition", "literal_cost_condition", "Lit
 def _build_literal(problem: TrackingProblem, N: int):
     n, m = problem.n, problem.m
     A, B = problem.A, problem.B
-    Lq, Lr = _factor(problem.Q), _factor(problem.R)
+    Lq, Lr = psd_factor(problem.Q), psd_factor(problem.R)
     X = cp.Variable((N + 1, n), name="X")
     U = cp.Variable((N, m), name="U")
     x0 = cp.Parameter(n, name="x0")
@@ -39,7 +39,7 @@ def _build_literal(problem: TrackingProblem, N: int):
     xN = cp.Parameter(n, name="x_inf")
     off = cp.Parameter(name="offset")
     # ȳᵀQ1ȳ + eᵀQ2e = (x − x̃∞)ᵀQ(x − x̃∞) because C̄x̃∞ = 0 and C_r x̃∞ = r∞ (Section III)
-    obj = (0.5 * cp.sum_squares((X[:-1] - _rows(xt, N, n)) @ Lq) + 0.5 * cp.sum_squares(U @ Lr) - N * off)
+    obj = (0.5 * cp.sum_squares((X[:-1] - param_rows(xt, N, n)) @ Lq) + 0.5 * cp.sum_squares(U @ Lr) - N * off)
     cons = [X[1:] == X[:-1] @ A.T + U @ B.T, X[0] == x0, X[N] == xN]
     return cp.Problem(cp.Minimize(obj), cons), X, U, x0, xt, xN, off
 
@@ -64,11 +64,11 @@ def literal_cost_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: in
     r_inf = as_vector("r_inf", r_inf, problem.r)
     x_inf, u_inf = steady_state(tracker, r_inf)
     ybar_inf = problem.Cbar @ x_inf
-    (prob, X, U, p0, pt, pN, poff), hit = _cached((id(problem), None, N, "literal-8"), (problem,),
+    (prob, X, U, p0, pt, pN, poff), hit = cached_problem((id(problem), None, N, "literal-8"), (problem,),
                                                   lambda: _build_literal(problem, N))
     p0.value, pt.value, pN.value = x0, problem.reference_state(r_inf), x_inf
     poff.value = 0.5 * float(ybar_inf @ problem.Q1 @ ybar_inf + u_inf @ problem.R @ u_inf)
-    status, iters, ct, st = _solve(prob, what=f"literal cost (8) QP (N = {N})", solver_options=solver_options)
+    status, iters, ct, st = solve_qp(prob, what=f"literal cost (8) QP (N = {N})", solver_options=solver_options)
     x, u = X.value, U.value
     return QPResult(x=x, u=u, objective=float(prob.value),
                     cost=centralized_cost(problem, x, u, r_inf, x_inf, u_inf), status=status, iterations=iters,
@@ -265,7 +265,7 @@ def literal_cost_ladder(problem: TrackingProblem, tracker: Tracker, r_inf, x0,
     Jscale = (abs(Jlaw) if law_finite else 0.0) + 0.5 * abs(float(dx0 @ tracker.P @ dx0)) \
         + hs[-1] * (offset + abs(float(ell[-1])))
     Jtol = tol.QP_RTOL * Jscale
-    usc = _u_scale(law.u[:hs[-1]])
+    usc = u_scale(law.u[:hs[-1]])
     results, Jc, du = [], [], []
     for N in hs:
         q = literal_cost_qp(problem, tracker, r_inf, x0, N, solver_options=solver_options)

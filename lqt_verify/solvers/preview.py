@@ -19,7 +19,7 @@ from ..finite_horizon import finite_horizon
 from ..problem import TrackingProblem
 from ..references import as_reference, extrapolation_error
 from ..simulation import simulate
-from .qp_common import QPResult, _cached, _factor, _solve, _u_scale, primal_residual
+from .qp_common import QPResult, cached_problem, psd_factor, solve_qp, u_scale, primal_residual
 
 __all__ = ["full_preview_qp", "PreviewGap", "optimality_gap"]
 
@@ -28,7 +28,7 @@ __all__ = ["full_preview_qp", "PreviewGap", "optimality_gap"]
 def _build_preview(problem: TrackingProblem, N: int):
     n, m = problem.n, problem.m
     A, B = problem.A, problem.B
-    Lq, Lr = _factor(problem.Q), _factor(problem.R)
+    Lq, Lr = psd_factor(problem.Q), psd_factor(problem.R)
     X = cp.Variable((N + 1, n), name="X")
     U = cp.Variable((N, m), name="U")
     x0 = cp.Parameter(n, name="x0")
@@ -55,11 +55,11 @@ def full_preview_qp(problem: TrackingProblem, reference, x0, *, solver_options: 
     if N < 1:
         raise ShapeError(f"reference: expected at least 2 rows (r_0 … r_N with N >= 1), found {ref.shape[0]}")
     x0 = as_vector("x0", x0, problem.n)
-    (prob, X, U, p0, pT), hit = _cached((id(problem), None, N, "preview-5"), (problem,),
+    (prob, X, U, p0, pT), hit = cached_problem((id(problem), None, N, "preview-5"), (problem,),
                                         lambda: _build_preview(problem, N))
     p0.value = x0
     pT.value = problem.reference_state(ref)
-    status, iters, ct, st = _solve(prob, what=f"full-preview QP of (5) (N = {N})", solver_options=solver_options)
+    status, iters, ct, st = solve_qp(prob, what=f"full-preview QP of (5) (N = {N})", solver_options=solver_options)
     x, u = X.value, U.value
     return QPResult(x=x, u=u, objective=float(prob.value), cost=tracking_cost(problem, x, u, ref), status=status,
                     iterations=iters, compile_time=ct, solve_time=st,
@@ -110,5 +110,5 @@ def optimality_gap(problem: TrackingProblem, tracker: Tracker, reference, x0, *,
     return PreviewGap(N=qp.N, J_opt=qp.cost, J_recursion=fh.cost, J_preview=Jp, J_extrapolation=Je,
                       ratio_preview=Jp / den, ratio_extrapolation=Je / den,
                       cost_rel_diff=abs(qp.cost - fh.cost) / max(abs(qp.cost), abs(fh.cost), np.finfo(float).tiny),
-                      du_max=float(np.max(np.abs(qp.u - fh.u))) / _u_scale(fh.u),
+                      du_max=float(np.max(np.abs(qp.u - fh.u))) / u_scale(fh.u),
                       extrapolation_error=extrapolation_error(ref), qp=qp)

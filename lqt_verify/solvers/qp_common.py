@@ -26,7 +26,8 @@ from ..errors import SolverError
 from ..problem import TrackingProblem
 from .residuals import primal_residual
 
-__all__ = ["BACKEND", "QPResult", "clear_cache", "primal_residual"]
+__all__ = ["BACKEND", "QPResult", "clear_cache", "primal_residual", "cached_problem", "psd_factor", "solve_qp",
+           "u_scale", "param_rows", "stagewise", "symmetrized"]
 
 BACKEND = "cvxpy-clarabel"
 _CACHE_SIZE = 32
@@ -70,7 +71,7 @@ def clear_cache() -> None:
 
 
 # ============================================================================ helpers
-def _factor(M: np.ndarray) -> np.ndarray:
+def psd_factor(M: np.ndarray) -> np.ndarray:
     """L with ``M = L Lᵀ`` for a symmetric PSD M (eigh; columns of zero eigenvalues dropped)."""
     M = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
     w, V = np.linalg.eigh(M)
@@ -80,12 +81,12 @@ def _factor(M: np.ndarray) -> np.ndarray:
     return V[:, keep] * np.sqrt(w[keep])
 
 
-def _rows(param: cp.Parameter, k: int, n: int):
+def param_rows(param: cp.Parameter, k: int, n: int):
     """A (k, n) expression whose every row is the (n,) parameter (DPP: constant @ parameter)."""
     return np.ones((k, 1)) @ cp.reshape(param, (1, n), order="C")
 
 
-def _cached(key: tuple, owners: tuple, build):
+def cached_problem(key: tuple, owners: tuple, build):
     hit = _CACHE.get(key)
     if hit is not None and all(a is b for a, b in zip(hit[0], owners)):
         _CACHE.move_to_end(key)
@@ -97,7 +98,7 @@ def _cached(key: tuple, owners: tuple, build):
     return comp, False
 
 
-def _solve(prob: cp.Problem, *, what: str, solver_options: dict | None) -> tuple[str, int, float, float]:
+def solve_qp(prob: cp.Problem, *, what: str, solver_options: dict | None) -> tuple[str, int, float, float]:
     opts = dict(solver_options or {})
     # cvxpy's COO canonicalization backend: on the centered QP ≈ 20 % faster than the default C++
     # one (quadrotor, N = 8000: 0.084 s vs 0.103 s), and on the full-preview QP, whose (N+1, n)
@@ -123,11 +124,11 @@ def _solve(prob: cp.Problem, *, what: str, solver_options: dict | None) -> tuple
     return status, iters, comp_t, solve_t
 
 
-def _u_scale(*arrays) -> float:
+def u_scale(*arrays) -> float:
     return max(max(float(np.max(np.abs(a))) if np.size(a) else 0.0 for a in arrays), np.finfo(float).tiny)
 
 
-def _stagewise(problem: TrackingProblem, N: int):
+def stagewise(problem: TrackingProblem, N: int):
     """Sparse data of the stage-wise LQ problem in one flat variable ``z = [x_0 … x_N, u_0 … u_{N−1}]``.
 
     Returns ``(G, nx, nu)`` with the dynamics ``x_{k+1} − A x_k − B u_k = 0`` as ``G z = 0``
@@ -140,6 +141,6 @@ def _stagewise(problem: TrackingProblem, N: int):
     return G, (N + 1) * n, N * m
 
 
-def _sym(M) -> np.ndarray:
+def symmetrized(M) -> np.ndarray:
     M = np.asarray(M, dtype=float)
     return 0.5 * (M + M.T)
