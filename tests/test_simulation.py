@@ -227,3 +227,109 @@ def test_propagate_equals_the_step_by_step_recursion():
         for k in range(300):
             ref[k + 1] = phi @ ref[k] + d[k]
         assert_allclose(propagate(phi, d, x0), ref, rtol=tol.FORMULA_RTOL, atol=tol.FORMULA_RTOL * np.abs(ref).max())
+
+
+def _di_problem(**changes):
+    from lqt_verify import TrackingProblem
+
+    kw = dict(A=[[1.0, 0.1], [0.0, 1.0]], B=[[0.005], [0.1]], Cr=[[1.0, 0.0]], C=[[1.0, 0.0]], Q1=[0, 1],
+              Q2=[10], R=[0.1])
+    kw.update(changes)
+    return TrackingProblem(**kw)
+
+
+def test_equal_problem_is_accepted_and_other_problem_is_an_error():
+    """A tracker knows its problem: an equal copy simulates identically, a different plant is refused."""
+    from lqt_verify.errors import ProblemMismatchError
+
+    p = _di_problem()
+    t = design(p)
+    ref = ramp(41, 0.1)
+    a = simulate(p, t, ref, np.zeros(2))
+    b = simulate(_di_problem(), t, ref, np.zeros(2))  # equal matrices, another object
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.e, b.e) and not a.plant_mismatch
+    other = _di_problem(A=[[1.0, 0.1], [0.0, 0.95]])
+    with pytest.raises(ProblemMismatchError, match=r"found a different A .*plant="):
+        simulate(other, t, ref, np.zeros(2))
+
+
+def test_plant_mismatch_follows_the_true_plant():
+    """With plant=, the state obeys the true plant x_{k+1} = A_p x_k + B_p u_k under the law designed for the
+    model, and y_r, e use the plant's C_r (recomputed here step by step, independently of simulate)."""
+    p = _di_problem()
+    t = design(p)
+    plant = _di_problem(A=[[1.0, 0.1], [0.0, 0.97]], B=[[0.006], [0.12]], Cr=[[1.0, 0.05]])
+    ref = np.minimum(np.arange(61.0), 20.0)[:, None] * 0.05  # a ramp held after k = 20
+    x0 = np.array([0.2, -0.1])
+    for law in ("preview", "extrapolation"):
+        tr = simulate(p, t, ref, x0, law=law, plant=plant)
+        assert tr.plant_mismatch
+        ext = np.vstack([ref, ref[-1:]])
+        x = x0.copy()
+        for k in range(60):
+            if law == "preview":
+                u = -t.Kx @ x + t.KQ @ ext[k + 1] - t.KS @ ext[k + 2]
+            else:
+                u = -t.Kx @ x + t.KS @ ref[k] + (t.KQ - 2 * t.KS) @ ref[k + 1]
+            _close(tr.u[k], u, scale=tol.scale(tr.u))
+            x = plant.A @ x + plant.B @ u
+            _close(tr.x[k + 1], x, scale=tol.scale(tr.x))
+        _close(tr.y_r, tr.x @ plant.Cr.T, scale=tol.scale(tr.y_r))
+        _close(tr.e, tr.x @ plant.Cr.T - ref, scale=tol.scale(tr.y_r))
+        # the mismatch is real: the model's own simulation differs
+        assert tol.rel_diff(simulate(p, t, ref, x0, law=law).x, tr.x) > 1e-3
+
+
+def test_plant_mismatch_with_estimator_measures_the_plant_and_predicts_with_the_model():
+    p = _di_problem()
+    t = design(p)
+    est = estimator_from_poles(p, [0.3, 0.4])
+    plant = _di_problem(A=[[1.0, 0.1], [0.0, 0.98]], C=[[1.0, 0.01]])
+    ref = constant(31, [1.0])
+    tr = simulate(p, t, ref, np.zeros(2), estimator=est, xhat0=np.array([0.1, 0.0]), plant=plant)
+    x = np.zeros(2)
+    xbar = np.array([0.1, 0.0])
+    for k in range(31):
+        y = plant.C @ x
+        xhat = xbar + est.L @ (y - est.C @ xbar)
+        _close(tr.y[k], y, scale=tol.scale(tr.y))
+        _close(tr.xhat[k], xhat, scale=tol.scale(tr.xhat))
+        if k == 30:
+            break
+        u = -t.Kx @ xhat + t.KQ @ ref[k + 1] - t.KS @ ref[min(k + 2, 30)]
+        x = plant.A @ x + plant.B @ u
+        xbar = p.A @ xhat + p.B @ u  # the estimator predicts with the model
+
+
+def test_divergence_is_a_typed_error_never_nan():
+    """A plant the law destabilizes overflows; simulate names the signal and the step instead of returning NaN."""
+    from lqt_verify.errors import SimulationDivergedError
+
+    p = _di_problem()
+    t = design(p)
+    plant = _di_problem(B=[[-0.005], [-0.1]])
+    short = simulate(p, t, constant(51, [1.0]), np.zeros(2), plant=plant)  # grows, but finite: returned
+    assert np.all(np.isfinite(short.x)) and np.abs(short.x[-1]).max() > 10 * np.abs(short.x[5]).max()
+    with pytest.raises(SimulationDivergedError, match=r"^x: the simulation diverged: non-finite x_k from k = (\d+)"):
+        simulate(p, t, constant(4001, [1.0]), np.zeros(2), plant=plant)
+    est = estimator_from_gain(p, [[0.5], [1.0]])
+    with pytest.raises(SimulationDivergedError, match=r"diverged"):
+        simulate(p, t, constant(4001, [1.0]), np.zeros(2), plant=plant, estimator=est)
+
+
+def test_directly_built_estimator_is_validated_and_checked_in_simulate():
+    """Estimator(...) is validated like every input; a destabilizing gain is refused by simulate (issue 10)."""
+    from lqt_verify import Estimator
+    from lqt_verify.errors import NotDefiniteError
+
+    p = _di_problem()
+    t = design(p)
+    with pytest.raises(NotDefiniteError, match=r"^V: expected a positive semidefinite"):
+        Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]], V=[-1e-3])
+    bad = Estimator(C=[[1.0, 0.0]], L=[[2.5], [30.0]])
+    rho = float(np.max(np.abs(np.linalg.eigvals((np.eye(2) - bad.L @ bad.C) @ p.A))))
+    assert rho > 1  # computed independently of the estimator's own method
+    with pytest.raises(UnstableEstimatorError, match=rf"ρ = {rho:.6g} >= 1"):
+        simulate(p, t, constant(11, [1.0]), np.zeros(2), estimator=bad)
+    good = Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]])
+    assert not good.L.flags.writeable and good.kind == "given"
