@@ -9,7 +9,7 @@ import numpy as np
 from .. import tolerances as tol
 from ..design import dare_residual, equilibrated_condition
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
-from . import check
+from .registry import check
 
 #: iterations allowed for the independent Riccati value iteration
 _MAX_RICCATI_ITERATIONS = 200_000
@@ -180,7 +180,7 @@ def eq9_KQ_notation(variant, res, d):
     pC = p.C.shape[0]
     m_rows = res.measure("|rows of C − rows of C_r| (K_Q r_(k+1) needs m × r)", abs(pC - p.r), 0, "<=",
                          note=f"C is {pC} × {p.n}, C_r is {p.r} × {p.n}: with C, K_Q is {p.m} × {pC}")
-    if m_rows.passed:
+    if m_rows.passed and pC == p.r:
         G = p.C @ p.C.T
         cond = float(np.linalg.cond(G))
         m_cond = res.measure("1 / cond(C Cᵀ)", 1.0 / cond, 1 / tol.MAX_CONDITION, ">",

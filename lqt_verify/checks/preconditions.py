@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 __all__ = ["Precondition", "HAS_ESTIMATOR", "R_LE_M", "R_GT_M", "R_LT_M", "HAS_PAPER_REFERENCE",
-           "HAS_REFERENCES"]
+           "HAS_REFERENCES", "SOLVABLE_CASE"]
 
 
 @dataclass(frozen=True)
@@ -49,3 +49,8 @@ HAS_PAPER_REFERENCE = Precondition(
 HAS_REFERENCES = Precondition(
     "time-varying references", lambda ev: bool(ev.references),
     "the model has no time-varying reference")
+SOLVABLE_CASE = Precondition(
+    "r <= m (the case the paper solves)", lambda ev: ev.problem.r <= ev.problem.m,
+    lambda ev: (f"r = {ev.problem.r} > m = {ev.problem.m}: the paper calls this case unsolvable ('So, in this case "
+                "the stated tracking problem can not be solved', Section IV, case 2); even a constant reference "
+                "leaves the error (23)"))

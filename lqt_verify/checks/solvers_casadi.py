@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,9 +13,10 @@ from ..finite_horizon import finite_horizon
 from ..ocp import RICCATI_SOLVERS, available_solvers, solve_finite_horizon_ocp, structure_test
 from ..references import sinusoid
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED, CheckResult
-from . import check
+from .registry import check
 
 __all__ = ["fh_recursion_vs_casadi", "fh_structure_6", "pick_reference", "check_solvers", "compare_with_recursion",
+           "recursion_verdict",
            "structure_verdict", "SolverComparison", "RecursionComparison", "CHECK_HORIZON", "STRUCTURE_HORIZON",
            "MIN_AGREEING_SOLVERS"]
 
@@ -108,6 +110,53 @@ class RecursionComparison:
     reason: str
 
 
+def recursion_verdict(n_solutions: int, per, pairs, failed_txt: str = "", *,
+                      min_solvers: int = MIN_AGREEING_SOLVERS) -> tuple[str, str]:
+    """(verdict, reason) on (7) from the per-solver and pairwise comparisons (the rules of
+    :func:`compare_with_recursion`). Called by the check with comparisons rebuilt from its graded measurements,
+    so the verdict is a function of the numbers it reports."""
+    if n_solutions < max(int(min_solvers), 1):
+        verdict, reason = ERROR, (f"only {n_solutions} solver(s) succeeded (at least {max(int(min_solvers), 1)} "
+                                  f"needed); solver failure: {failed_txt}")
+    else:
+        worst = max(per, key=lambda c: max(c.du, c.dj) / c.tolerance)
+        if pairs:
+            worst_pair = max(pairs, key=lambda c: max(c.du, c.dj) / c.tolerance)
+            pair_txt = (f"worst pair {worst_pair.a}/{worst_pair.b}: max|Δu| {worst_pair.du:.2e}, "
+                        f"cost {worst_pair.dj:.2e} (tolerance {worst_pair.tolerance:.0e})")
+        if all(c.agrees for c in per):
+            verdict = CONFIRMED
+            reason = (f"all {n_solutions} solvers that succeeded agree with (7); worst {worst.solver}: max|Δu| / max|u| "
+                      f"= {worst.du:.2e}, cost {worst.dj:.2e} (tolerance {worst.tolerance:.0e})")
+        elif n_solutions < 2:
+            verdict = ERROR
+            reason = (f"the only solver {worst.solver} differs from (7): max|Δu| / max|u| = {worst.du:.2e}, cost "
+                      f"{worst.dj:.2e} (tolerance {worst.tolerance:.0e}); one solver cannot tell its own inaccuracy "
+                      "from a wrong (7)")
+        elif all(c.agrees for c in pairs) and not any(c.agrees for c in per):
+            verdict = REFUTED
+            best = min(per, key=lambda c: max(c.du, c.dj) / c.tolerance)
+            reason = (f"all {n_solutions} solvers that succeeded agree with each other ({pair_txt}) and every one "
+                      f"differs from (7): closest {best.solver} max|Δu| / max|u| = {best.du:.2e}, cost {best.dj:.2e} "
+                      f"(tolerance {best.tolerance:.0e})")
+        elif not all(c.agrees for c in pairs):
+            verdict = ERROR
+            bad = [c.solver for c in per if not c.agrees]
+            reason = (f"the solvers disagree among themselves ({pair_txt}): a solver that reported success is "
+                      f"inaccurate, which is no evidence about (7); solvers off (7): {', '.join(bad)} (worst "
+                      f"{worst.solver}: max|Δu| {worst.du:.2e}, cost {worst.dj:.2e}, tolerance {worst.tolerance:.0e})")
+        else:
+            verdict = ERROR
+            good = [c.solver for c in per if c.agrees]
+            bad = [c.solver for c in per if not c.agrees]
+            reason = (f"inconclusive: the solvers agree with each other ({pair_txt}) but {', '.join(good)} agree(s) "
+                      f"with (7) and {', '.join(bad)} do(es) not (worst {worst.solver}: max|Δu| {worst.du:.2e}, "
+                      f"cost {worst.dj:.2e}, tolerance {worst.tolerance:.0e})")
+        if failed_txt:
+            reason += "; solvers that failed on this model (reported, not counted): " + failed_txt
+    return verdict, reason
+
+
 def compare_with_recursion(problem, reference, x0, *, solvers=None,
                            min_solvers: int = MIN_AGREEING_SOLVERS) -> RecursionComparison:
     """Solve the OCP (3) with several CasADi solvers and judge the recursion (7) by them.
@@ -156,45 +205,7 @@ def compare_with_recursion(problem, reference, x0, *, solvers=None,
                             abs(sols[a].cost - sols[b].cost) / j_scale, sols[a].tolerance + sols[b].tolerance)
              for i, a in enumerate(sols) for b in list(sols)[i + 1:]]
     failed_txt = "; ".join(f"{s}: {e}" for s, e in failed.items())
-    if len(sols) < max(int(min_solvers), 1):
-        verdict, reason = ERROR, (f"only {len(sols)} solver(s) succeeded (at least {max(int(min_solvers), 1)} "
-                                  f"needed); solver failure: {failed_txt}")
-    else:
-        worst = max(per, key=lambda c: max(c.du, c.dj) / c.tolerance)
-        if pairs:
-            worst_pair = max(pairs, key=lambda c: max(c.du, c.dj) / c.tolerance)
-            pair_txt = (f"worst pair {worst_pair.a}/{worst_pair.b}: max|Δu| {worst_pair.du:.2e}, "
-                        f"cost {worst_pair.dj:.2e} (tolerance {worst_pair.tolerance:.0e})")
-        if all(c.agrees for c in per):
-            verdict = CONFIRMED
-            reason = (f"all {len(sols)} solvers that succeeded agree with (7); worst {worst.solver}: max|Δu| / max|u| "
-                      f"= {worst.du:.2e}, cost {worst.dj:.2e} (tolerance {worst.tolerance:.0e})")
-        elif len(sols) < 2:
-            verdict = ERROR
-            reason = (f"the only solver {worst.solver} differs from (7): max|Δu| / max|u| = {worst.du:.2e}, cost "
-                      f"{worst.dj:.2e} (tolerance {worst.tolerance:.0e}); one solver cannot tell its own inaccuracy "
-                      "from a wrong (7)")
-        elif all(c.agrees for c in pairs) and not any(c.agrees for c in per):
-            verdict = REFUTED
-            best = min(per, key=lambda c: max(c.du, c.dj) / c.tolerance)
-            reason = (f"all {len(sols)} solvers that succeeded agree with each other ({pair_txt}) and every one "
-                      f"differs from (7): closest {best.solver} max|Δu| / max|u| = {best.du:.2e}, cost {best.dj:.2e} "
-                      f"(tolerance {best.tolerance:.0e})")
-        elif not all(c.agrees for c in pairs):
-            verdict = ERROR
-            bad = [c.solver for c in per if not c.agrees]
-            reason = (f"the solvers disagree among themselves ({pair_txt}): a solver that reported success is "
-                      f"inaccurate, which is no evidence about (7); solvers off (7): {', '.join(bad)} (worst "
-                      f"{worst.solver}: max|Δu| {worst.du:.2e}, cost {worst.dj:.2e}, tolerance {worst.tolerance:.0e})")
-        else:
-            verdict = ERROR
-            good = [c.solver for c in per if c.agrees]
-            bad = [c.solver for c in per if not c.agrees]
-            reason = (f"inconclusive: the solvers agree with each other ({pair_txt}) but {', '.join(good)} agree(s) "
-                      f"with (7) and {', '.join(bad)} do(es) not (worst {worst.solver}: max|Δu| {worst.du:.2e}, "
-                      f"cost {worst.dj:.2e}, tolerance {worst.tolerance:.0e})")
-        if failed:
-            reason += "; solvers that failed on this model (reported, not counted): " + failed_txt
+    verdict, reason = recursion_verdict(len(sols), per, pairs, failed_txt, min_solvers=min_solvers)
     return RecursionComparison(N=N, fh=fh, u_scale=u_scale, solutions=sols, failed=failed, per_solver=per,
                                pairs=pairs, verdict=verdict, reason=reason)
 
@@ -226,10 +237,15 @@ def fh_recursion_vs_casadi(variant, res) -> CheckResult:
                     note="reported only: solve_finite_horizon_ocp already raises SolverError (counted as a "
                          "solver failure) when this exceeds the tolerance, so a returned solution always meets it")
         rows.append([s, sol.success, str(sol.return_status), sol.iterations, sol.solve_time, c.du, c.tolerance, c.dj])
+    # the solvers against each other decide only when some solver is off (7): when every solver agrees with (7)
+    # within its tolerance, each pair agrees within the sum by the triangle inequality — information, not evidence
+    all_agree = all(m.passed for m in res.measurements if m.passed is not None)
+    pair_rel = "info" if all_agree else "<="
+    pair_note = ("not graded: every solver agrees with (7), so each pair agrees within tol_a + tol_b (triangle "
+                 "inequality)" if all_agree else "the solvers against each other; tolerance = sum of theirs")
     for c in cmp_.pairs:
-        res.measure(f"{c.a} vs {c.b}: max|Δu| / max|u|", c.du, c.tolerance,
-                    note="the solvers against each other; tolerance = sum of theirs (two accurate solvers always pass)")
-        res.measure(f"{c.a} vs {c.b}: |ΔJ| / J_(7)", c.dj, c.tolerance)
+        res.measure(f"{c.a} vs {c.b}: max|Δu| / max|u|", c.du, c.tolerance, pair_rel, note=pair_note)
+        res.measure(f"{c.a} vs {c.b}: |ΔJ| / J_(7)", c.dj, c.tolerance, pair_rel)
     res.details["tables"] = [{
         "title": f"recursion (7) vs CasADi OCP of (3), N = {N}, reference '{ref_name}', J_(7) = {fh.cost:.10g}",
         "columns": ["solver", "success", "status", "iterations", "time [s]", "max|Δu| rel", "tol",
@@ -240,9 +256,18 @@ def fh_recursion_vs_casadi(variant, res) -> CheckResult:
             "title": "the successful solvers against each other (a refutation of (7) needs them to agree)",
             "columns": ["solver a", "solver b", "max|u_a − u_b| rel", "|J_a − J_b| rel", "tol_a + tol_b", "agree"],
             "rows": [[c.a, c.b, c.du, c.dj, c.tolerance, c.agrees] for c in cmp_.pairs]})
-    res.measure("independent solvers that solved the OCP", len(cmp_.solutions), MIN_AGREEING_SOLVERS, ">=",
-                note="a solver failure is not evidence against (7); too few successes leave the check unable to decide")
-    res.verdict, res.reason = cmp_.verdict, cmp_.reason
+    m_n = res.measure("independent solvers that solved the OCP", len(cmp_.solutions), MIN_AGREEING_SOLVERS, ">=",
+                      note="a solver failure is not evidence against (7); too few successes leave the check unable "
+                           "to decide")
+    # the verdict from the reported (graded) numbers: comparisons rebuilt from the measurements
+    mv = {m.name: m.value for m in res.measurements}
+    per = [SolverComparison(c.solver, mv[f"{c.solver}: max|Δu| / max|u|"], mv[f"{c.solver}: |J_ocp − J_(7)| / J_(7)"],
+                            c.tolerance) for c in cmp_.per_solver]
+    pairs = [PairComparison(c.a, c.b, mv[f"{c.a} vs {c.b}: max|Δu| / max|u|"], mv[f"{c.a} vs {c.b}: |ΔJ| / J_(7)"],
+                            c.tolerance) for c in cmp_.pairs]
+    n_ok = len(cmp_.solutions) if m_n.passed else 0
+    failed_txt = "; ".join(f"{s}: {e}" for s, e in cmp_.failed.items())
+    res.verdict, res.reason = recursion_verdict(n_ok, per, pairs, failed_txt)
     return res
 
 
@@ -306,13 +331,16 @@ def fh_structure_6(variant, res) -> CheckResult:
     if failures:
         res.details["solver_failures"] = failures
     rows = []
+    graded = []  # the structure tests as the check reports them: the verdict is a function of these numbers
     for st in results:
         k = st.k
-        res.measure(f"k = {k}: ‖Δu_k − (−K_xk Δx_k)‖∞ / max|u| (claim: 0)", st.violation, st.tolerance,
-                    note=f"references equal up to index {k + 2}, +{delta:g} from index {st.first_difference}; "
-                         f"solver {solver}")
-        res.measure(f"k = {k}: ‖Δu_k(OCP) − Δu_k predicted by (7)‖∞ / max|u|", st.prediction_error, st.tolerance,
-                    note="(7): Δu_k = −K_xk Δx_k + RB_k (SR^a_{k+1} − SR^b_{k+1})")
+        m_v = res.measure(f"k = {k}: ‖Δu_k − (−K_xk Δx_k)‖∞ / max|u| (claim: 0)", st.violation, st.tolerance,
+                          note=f"references equal up to index {k + 2}, +{delta:g} from index {st.first_difference}; "
+                               f"solver {solver}")
+        m_p = res.measure(f"k = {k}: ‖Δu_k(OCP) − Δu_k predicted by (7)‖∞ / max|u|", st.prediction_error,
+                          st.tolerance, note="(7): Δu_k = −K_xk Δx_k + RB_k (SR^a_{k+1} − SR^b_{k+1})")
+        graded.append(dataclasses.replace(st, violation=m_v.value, prediction_error=m_p.value,
+                                          refuted=m_v.passed is False))
         rows.append([k, np.abs(st.du_ocp).max(), np.abs(st.claim_du).max(), np.abs(st.predicted_du).max(),
                      np.abs(st.feedforward_du).max(), st.violation, st.prediction_error, st.tolerance])
     res.details["tables"] = [{
@@ -321,7 +349,7 @@ def fh_structure_6(variant, res) -> CheckResult:
         "columns": ["k", "max|Δu_k| OCP", "max|Δu_k| allowed by claim", "max|Δu_k| predicted by (7)",
                     "max|RB_k ΔSR_{k+1}|", "violation rel", "(7) prediction error rel", "tol"],
         "rows": rows}]
-    res.verdict, res.reason = structure_verdict(results)
+    res.verdict, res.reason = structure_verdict(graded)
     if failures:
         res.reason += f"; solvers that failed first: {failures}"
     return res

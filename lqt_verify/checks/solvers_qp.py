@@ -11,10 +11,12 @@ import math
 import numpy as np
 
 from .. import solvers as qp
+from ..evaluation import array_key
 from ..design import steady_state
 from .. import tolerances as tol
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
-from . import check
+from .registry import check
+from .preconditions import SOLVABLE_CASE
 
 __all__ = ["ih_vs_centered_qp", "literal_cost_8", "literal_cost_8_finite", "preview_optimality_gap",
            "centered_horizons", "reachability_index", "PREVIEW_QP_MAX_STEPS"]
@@ -124,9 +126,11 @@ def ih_vs_centered_qp(variant, res, t):
         return res
     hs, capped = centered_horizons(float(t.certificates.spectral_radius), min_horizon=index)
     res.measure("reachability index of (A, B) (shortest feasible N for x_N = x∞)", index, relation="info")
-    ag = qp.centered_agreement(p, t, r_inf, x0, hs, early=_EARLY, terminal="equality")
+    ag = variant.memo(("centered_agreement", hs, "equality"),
+                      lambda: qp.centered_agreement(p, t, r_inf, x0, hs, early=_EARLY, terminal="equality"))
     Nc = min(50, hs[-1])
-    agc = qp.centered_agreement(p, t, r_inf, x0, (Nc,), early=_EARLY, terminal="cost")
+    agc = variant.memo(("centered_agreement", (Nc,), "cost"),
+                       lambda: qp.centered_agreement(p, t, r_inf, x0, (Nc,), early=_EARLY, terminal="cost"))
     qc = agc.results[0]
     x_inf, _ = steady_state(t, r_inf)
     dx0 = np.asarray(x0, dtype=float) - x_inf
@@ -197,22 +201,16 @@ def _gain_text(slope: float, Jc_law: float, horizon: int) -> str:
 
 @check("literal_cost_8", claim="Section IV: law (15) minimizes the centralized cost (8) ('the centralized cost "
        "functional (8) with the resulting control law (15) will be finite and so, the solution optimal').",
-       equations="(8), Section IV", needs="tracker", kind="theorem")
+       equations="(8), Section IV", needs="tracker", kind="theorem", applies=(SOLVABLE_CASE,))
 def literal_cost_8(variant, res, t):
     """Refuted when [q; s] = [Q(x∞ − x̃∞); R u∞] lies outside the row space of [A − I, B]: the linear terms of the
     summand of (8) then do not telescope and J_c(N) decreases without bound along a slow drift between steady
     states (the QP ladder shows it). The reason gives the gain per step relative to J_c, so "refuted" and
     "negligible in practice" can both be said."""
     p = variant.problem
-    if p.r > p.m:
-        res.verdict = NOT_APPLICABLE
-        res.reason = (f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable; (8) is infinite along (15) there "
-                      "(its summand tends to ½e∞ᵀQ2e∞ ≠ 0, see literal_cost_8_finite's reason), so 'minimizes' has no "
-                      "meaning")
-        return res
     r_inf, x0 = variant.r_const, variant.x0
-    cond = qp.literal_cost_condition(p, t, r_inf)
-    L = qp.literal_cost_ladder(p, t, r_inf, x0)
+    cond = variant.memo(("literal_cost_condition",), lambda: qp.literal_cost_condition(p, t, r_inf))
+    L = variant.memo(("literal_cost_ladder",), lambda: qp.literal_cost_ladder(p, t, r_inf, x0))
     dN = L.horizons[-1] - L.horizons[-2]
     slope_tol = tol.SLOPE_RTOL * (abs(cond.predicted_slope) + L.cost_tolerance / dN)
     slope_err = abs(L.slopes[-1] - cond.predicted_slope)
@@ -289,29 +287,23 @@ def literal_cost_8(variant, res, t):
 
 @check("literal_cost_8_finite", claim="Section IV: 'the centralized cost functional (8) with the resulting control "
        "law (15) will be finite' (for r ≤ m, where the paper solves the problem).", equations="(8), (15)",
-       needs="tracker", kind="theorem")
+       needs="tracker", kind="theorem", applies=(SOLVABLE_CASE,))
 def literal_cost_8_finite(variant, res, t):
     """Simulate law (15) on the constant reference until ρ^K is far below round-off and sum the summand ℓ_k of
     (8) (:func:`lqt_verify.costs.centralized_stage_costs`, no QP): graded are the last summand (it must vanish,
     i.e. e∞ = 0) and the geometric bound on the neglected tail."""
     from ..costs import centralized_stage_costs
     from ..references import constant
-    from ..simulation import simulate
 
     p = variant.problem
-    if p.r > p.m:
-        res.verdict = NOT_APPLICABLE
-        res.reason = (f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable; there e∞ ≠ 0 (23) and the "
-                      "summand of (8) tends to ½e∞ᵀQ2e∞, so (8) is infinite, as the paper's own analysis implies")
-        return res
-    r_inf, x0 = variant.r_const, variant.x0
+    r_inf = variant.r_const
     rho = float(t.certificates.spectral_radius)
     K = max(variant.horizon, 10)
     if 0 < rho < 1:
         K = max(K, int(math.ceil(math.log(tol.ROUNDOFF_RTOL * 1e-6) / math.log(rho))))
     K = min(K, _LAW_STEPS_CAP)
-    x_inf, u_inf = steady_state(t, r_inf)
-    law = simulate(p, t, constant(K + 1, r_inf, r=p.r), x0, law="preview")
+    x_inf, u_inf = variant.steady_state(r_inf)
+    law = variant.simulate(constant(K + 1, r_inf, r=p.r), law="preview")
     ell = centralized_stage_costs(p, law.x, law.u, r_inf, x_inf, u_inf)
     xt = p.reference_state(r_inf)
     scale = (np.linalg.norm(p.Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
@@ -348,7 +340,7 @@ def preview_optimality_gap(variant, res, t):
     rows, bad_qp, bad_ratio, smooth_ok, smooth_bad = [], [], [], [], []
     for name, ref in refs.items():
         ref = np.asarray(ref, dtype=float)[:PREVIEW_QP_MAX_STEPS + 1]
-        g = qp.optimality_gap(p, t, ref, variant.x0)
+        g = variant.memo(("optimality_gap", array_key(ref)), lambda: qp.optimality_gap(p, t, ref, variant.x0))
         varies = bool(np.ptp(ref, axis=0).max() > 0)
         smooth = varies and g.extrapolation_error <= tol.SMOOTH_EXTRAPOLATION_RTOL
         Jsc = max(abs(g.J_opt), abs(g.J_recursion), abs(g.J_preview), abs(g.J_extrapolation))

@@ -11,8 +11,9 @@ from ..design import steady_state, steady_state_error
 from ..references import constant, ramp, step
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED
 from ..simulation import LAWS, simulate
-from . import check
+from .registry import check
 from ._common import tracker_or_na
+from .preconditions import HAS_PAPER_REFERENCE, SOLVABLE_CASE
 
 #: the numbers of Table I of the paper (two norms by the trapezoid rule): (preview, extrapolation)
 PAPER_TABLE_I = {
@@ -80,7 +81,7 @@ def settled_horizon(start: int, decayed, *, cap: int = HORIZON_CAP) -> int | Non
 def thm1_stability(variant, res, tr):
     p = variant.problem
     r_inf = variant.r_const
-    x_inf, _ = steady_state(tr, r_inf)
+    x_inf, _ = variant.steady_state(r_inf)
     rho = tr.certificates.spectral_radius
     d0 = variant.x0 - x_inf
     sc0 = tol.scale(x_inf, variant.x0)
@@ -100,7 +101,7 @@ def thm1_stability(variant, res, tr):
     for k in range(K):
         pred[k + 1] = tr.phi @ pred[k]
     for law in LAWS:
-        traj = simulate(p, tr, ref, variant.x0, law=law)
+        traj = variant.simulate(ref, law=law)
         dev = traj.x - x_inf
         errn = np.linalg.norm(dev, axis=1)
         sc = tol.scale(x_inf, variant.x0)
@@ -196,7 +197,7 @@ def thm2_zero_error(variant, res, d):
         return res
     tr = d.tracker
     sc = max(float(np.linalg.norm(r_inf)), np.finfo(float).tiny)
-    x_inf, _ = steady_state(tr, r_inf)
+    x_inf, _ = variant.steady_state(r_inf)
     d0 = np.asarray(variant.x0 - x_inf, dtype=float)
     K = settled_horizon(variant.horizon, lambda k: float(np.linalg.norm(p.Cr @ (np.linalg.matrix_power(tr.phi, k) @ d0)))
                         <= tol.STEADY_STATE_RTOL * sc)
@@ -219,7 +220,7 @@ def thm2_zero_error(variant, res, d):
         e_pred = F @ np.linalg.solve(F.T @ F, F.T @ r_inf) - r_inf
         res.measure("‖e∞ of (23)‖ / ‖r∞‖ (tracking impossible)", np.linalg.norm(e_pred) / sc, relation="info")
     for law in LAWS:
-        traj = simulate(p, tr, ref, variant.x0, law=law)
+        traj = variant.simulate(ref, law=law, tracker=tr)
         res.measure(f"[{law}] ‖e_K − e∞‖/‖r∞‖ at K = {K}", np.linalg.norm(traj.e[-1] - e_pred) / sc,
                     tol.STEADY_STATE_RTOL * max(1.0, tr.certificates.cond_F),
                     note="e∞ = 0 (r ≤ m) or (23) (r > m)")
@@ -239,7 +240,7 @@ def _thm2_paper_pinv(variant, res, d):
     p = variant.problem
     r_inf = variant.r_const
     try:
-        tr = paper_pinv_tracker(p)
+        tr = variant.memo(("paper_pinv_tracker",), lambda: paper_pinv_tracker(p, regulator_stage=variant.regulator))
     except NumericalError as exc:
         res.reason = f"the paper's pinv law of case 3 could not be built: {type(exc).__name__}: {exc}"
         return res  # verdict stays error
@@ -520,12 +521,11 @@ EXTRAPOLATION_IDENTITY = ("(15) with r_{k+2} = 2r_{k+1} − r_k: K_Q r_{k+1} −
 def extrapolation_constant(variant, res, tr):
     """An algebraic identity of the printed (17): ``confirmed`` by the identity (``details["by_identity"]``);
     the simulated difference is reported as information (it cannot fail where the identity holds)."""
-    p = variant.problem
     K = variant.horizon
     cases = {"constant": constant(K + 1, variant.r_const), "exact ramp": ramp(K + 1, variant.r_const / max(K, 1))}
     for name, ref in cases.items():
-        a = simulate(p, tr, ref, variant.x0, law="preview")
-        b = simulate(p, tr, ref, variant.x0, law="extrapolation")
+        a = variant.simulate(ref, law="preview")
+        b = variant.simulate(ref, law="extrapolation")
         # the preview law holds r_{K+1} := r_K at its last input: compare only the inputs k < K − 1, which both
         # laws compute from the same reference samples
         last = K - 1
@@ -560,18 +560,13 @@ def ramp_error_prediction(tracker, a, b) -> tuple[np.ndarray, np.ndarray]:
 @check("ramp_error", claim="Ramp references are 'well tracked' (Sections VI–VII: 'not only the constant, but also "
        "the ramp-type reference signals are well tracked'), read as the paper shows it (Table I, Fig. 2: nonzero "
        "ramp errors): a bounded tracking error for r_k = a + b·k under (15) and (17), for r ≤ m.",
-       equations="(15), (16), (17)", needs="tracker", kind="theorem")
+       equations="(15), (16), (17)", needs="tracker", kind="theorem", applies=(SOLVABLE_CASE,))
 def ramp_error(variant, res, tr):
     """Graded: the simulated error stays bounded (no growth over the tail) and the closed form of
     :func:`ramp_error_prediction` matches the simulation (a failure of the latter is our ``error``).
     The finding — the asymptotic lag e∞ — is reported as information beside it: the paper never claims zero
     ramp error."""
     p = variant.problem
-    if p.r > p.m:
-        res.verdict = NOT_APPLICABLE
-        res.reason = (f"r = {p.r} > m = {p.m}: the paper calls this case unsolvable ('the stated tracking problem "
-                      "can not be solved'), and even a constant reference leaves the error (23)")
-        return res
     start = max(variant.horizon, 50)
     K = settled_horizon(start, lambda k: float(np.linalg.norm(np.linalg.matrix_power(tr.phi, int(0.8 * k)), 2))
                         <= tol.RAMP_FIT_RTOL)
@@ -592,7 +587,7 @@ def ramp_error(variant, res, tr):
     tail = slice(k0, K)  # k ≤ K − 1: e_K depends on the last input, which (15) computes from the held r_{K+1}
     formula, bounded = [], []
     for law in LAWS:
-        traj = simulate(p, tr, ref, variant.x0, law=law)
+        traj = variant.simulate(ref, law=law)
         dev = np.max(np.linalg.norm(traj.e[tail] - pred[tail], axis=1)) / (slope * (1 + np.linalg.norm(pred[tail]) / slope / K))
         formula.append(res.measure(f"[{law}] closed form vs simulation: max ‖e_k − (E0 + E1 k)‖ / ‖b‖ (tail)",
                                    float(dev), tol.RAMP_FIT_RTOL, note="our derivation, checked (a failure is an "
@@ -664,15 +659,11 @@ def paper_table1_energy_ratios() -> dict[str, float]:
 
 @check("table1", claim="Table I / Section VI (quadrotor): the roll command and v error are at round-off level; "
        "extrapolation (17) uses at least as much input energy as preview (15); the tracking errors of the two "
-       "laws agree.", equations="(15), (17), Table I", kind="example")
+       "laws agree.", equations="(15), (17), Table I", kind="example", applies=(HAS_PAPER_REFERENCE,))
 def table1(variant, res):
     """``not-reproducible``: the paper's quadrotor matrices are unpublished, and a stand-in model can neither
     refute nor confirm the paper's own simulation. The stand-in's numbers are reported (``info``) beside the
     paper's, computed over the inputs both laws compute from the same information (:func:`compared_inputs`)."""
-    if "paper" not in variant.references:
-        res.verdict = NOT_APPLICABLE
-        res.reason = "Table I belongs to the paper's quadrotor example; this variant has no 'paper' reference"
-        return res
     tr = tracker_or_na(variant, res)
     if tr is None:
         return res
@@ -685,7 +676,7 @@ def table1(variant, res):
     dt = p.dt or 1.0
     norms, trajs, held = {}, {}, {}
     for law in LAWS:
-        tj = simulate(p, tr, ref, variant.x0, law=law)
+        tj = variant.simulate(ref, law=law)
         trajs[law] = tj
         u, e = compared_inputs(tj)
         norms[law] = (two_norm_trapezoid(u, dt), two_norm_trapezoid(e, dt))
@@ -785,8 +776,8 @@ def extrapolation_energy(variant, res, tr):
         steplike = xerr >= 0.5  # a jump: the second difference is of the size of the reference's range
         if not (smooth or steplike):
             continue
-        a = simulate(variant.problem, tr, ref, variant.x0, law="preview")
-        b = simulate(variant.problem, tr, ref, variant.x0, law="extrapolation")
+        a = variant.simulate(ref, law="preview")
+        b = variant.simulate(ref, law="extrapolation")
         ea, na = energy_about_steady_state(tr, a)
         eb, nb = energy_about_steady_state(tr, b)
         ratio = eb / ea if ea > 0 else (np.inf if eb > 0 else 1.0)

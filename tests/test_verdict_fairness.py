@@ -1,0 +1,244 @@
+"""Issue 9 (A): verdicts fair to the paper — artefacts, stand-ins, qualitative words, kinds of finding, exit codes,
+confirmations that could not fail (found automatically by perturbing each graded measurement), and issue 10's
+"error verdicts on valid models" (horizons from the model, zero costs).
+
+Expected verdicts are predicted here by independent computations, never copied from a previous run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lqt_verify import design, simulate
+from lqt_verify.checks import check_ids, run_check, run_checks
+from lqt_verify.checks.findings import paper_level_findings, paper_level_ids
+from lqt_verify.checks.solvers_qp import reachability_index
+from lqt_verify.cli import EXIT_FAILED, EXIT_OK, _exit_code
+from lqt_verify.costs import two_norm_trapezoid
+from lqt_verify.evaluation import Evaluation
+from lqt_verify.problem import TrackingProblem
+from lqt_verify.results import (CLAIM_KINDS, CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT_REPRODUCIBLE,
+                                PAPER_LEVEL_KINDS, REFUTED, VERDICTS, CheckResult, perturbed)
+from lqt_verify.variants import Variant, get_variant
+
+from _results import results, variant
+
+
+# ------------------------------------------------------------------ point 1: the hold artefact of a finite run
+def test_the_hold_kicks_the_last_input_and_the_check_leaves_it_out():
+    """On the quadrotor's 'paper' reference, law (15)'s last input uses the held r_(K+1) := r_K. Generate the true
+    next sample (the catalogue's reference generator one step longer): then (17) needs at least as much energy as
+    (15), as the paper says, while with the hold the ratio drops below 1. The check's ratio (inputs k < K − 1)
+    equals the true-sample ratio."""
+    from lqt_verify.catalogue import _quadrotor_refs
+
+    v = get_variant("quadrotor")
+    p, tr = v.problem, design(v.problem)
+    ref = v.references["paper"]
+    K = ref.shape[0] - 1
+    longer = _quadrotor_refs(K + 1)["paper"]
+    assert np.array_equal(longer[:K + 1], ref)  # the same signal, one true sample more
+    a = simulate(p, tr, ref, v.x0, law="preview")
+    b = simulate(p, tr, ref, v.x0, law="extrapolation")
+    a_true = simulate(p, tr, longer, v.x0, law="preview")  # its first K inputs see the true r_(K+1)
+    du = np.max(np.abs(a.u - b.u), axis=1)
+    assert du[-1] > 100 * du[:-1].max()  # the hold kicks exactly the last input
+
+    def energy(u):
+        return float(np.sum(two_norm_trapezoid(u, p.dt) ** 2))
+
+    held = energy(b.u) / energy(a.u)
+    true = energy(b.u) / energy(a_true.u[:K])
+    assert held < 1 <= true
+    res = results("quadrotor")["table1"]
+    m = next(m for m in res.measurements if m.name.startswith("stand-in: Σ‖u‖² (17) / Σ‖u‖² (15)"))
+    # one more input computed from the same information changes a sum of ~400 such terms by a relative
+    # O(extrapolation error² / K): far below 1e-7
+    assert m.value == pytest.approx(true, rel=1e-7)
+    held_m = next(m for m in res.measurements if "including the last input" in m.name)
+    assert held_m.passed is None and held_m.value == pytest.approx(held, rel=1e-12)
+
+
+# ------------------------------------------------------------------ point 2: a stand-in cannot refute Table I
+def test_not_reproducible_is_a_verdict_with_a_docstring():
+    import lqt_verify.results as R
+
+    assert NOT_REPRODUCIBLE in VERDICTS and "stand-in" in (R.__doc__ or "") + open(R.__file__).read()
+    CheckResult("x", "c", "(1)", NOT_REPRODUCIBLE)  # accepted
+
+
+# ------------------------------------------------------------------ point 3: qualitative words
+@pytest.mark.parametrize("name", ["quadrotor", "double-integrator", "cartpole-underactuated", "darex-12"])
+def test_extrapolation_energy_is_conditional_unless_a_step_needs_less(name):
+    """Predicted from an own simulation of the added/catalogue step: Σ‖u − u∞‖² under (17) vs (15), inputs k < K − 1
+    (the steady state from the closed loop's DC gain, solved here from the Rosenbrock system)."""
+    v = variant(name)
+    p = v.problem
+    tr = design(p)
+    res = results(name)["extrapolation_energy"]
+    ref = v.references["step"]
+    r_end = ref[-1]
+    # steady state of the closed loop under (15): x = φx + B(K_Q − K_S)r, u = −Kx x + (K_Q − K_S)r
+    x_inf = np.linalg.lstsq(np.eye(p.n) - tr.phi, p.B @ ((tr.KQ - tr.KS) @ r_end), rcond=None)[0]
+    u_inf = -tr.Kx @ x_inf + (tr.KQ - tr.KS) @ r_end
+    K = ref.shape[0] - 1
+    E = {}
+    for law in ("preview", "extrapolation"):
+        x = np.empty((K + 1, p.n))
+        x[0] = v.x0
+        ext = np.vstack([ref, ref[-1:]])
+        us = []
+        for k in range(K):
+            ff = (tr.KQ @ ext[k + 1] - tr.KS @ ext[k + 2] if law == "preview" else
+                  tr.KS @ ref[k] + (tr.KQ - 2 * tr.KS) @ ref[k + 1])
+            u = -tr.Kx @ x[k] + ff
+            us.append(u)
+            x[k + 1] = p.A @ x[k] + p.B @ u
+        us = np.array(us)[:K - 1]
+        E[law] = float(np.sum((us - u_inf) ** 2))
+    increase = E["extrapolation"] > E["preview"]
+    assert res.verdict == (CONDITIONAL if increase else REFUTED), res.reason
+    assert "not significant" in res.reason or res.verdict == REFUTED
+    # the paper's own evidence is reported: Table I's pitch energy ratio (0.1277/0.0934)^2
+    m = next(m for m in res.measurements if m.name == "paper's Table I: δpitch energy (17)/(15)")
+    assert m.passed is None and m.value == pytest.approx((0.1277 / 0.0934) ** 2)
+
+
+# ------------------------------------------------------------------ point 4: kinds, paper level, exit code
+def test_every_check_declares_a_kind():
+    for cid in check_ids():
+        assert CLAIM_KINDS.get(cid) in KINDS, cid
+
+
+def test_paper_level_findings_are_the_notation_checks_measured_once():
+    ids = paper_level_ids()
+    assert set(ids) == {c for c in check_ids() if CLAIM_KINDS[c] in PAPER_LEVEL_KINDS}
+    assert {"phi_nilpotent", "eq9_KQ_notation", "fh_structure_6"} <= set(ids)
+    found = paper_level_findings(results=results("quadrotor").values())
+    assert [r.id for r in found] == ids
+    v = variant("quadrotor")
+    p = v.problem
+    rho = float(np.max(np.abs(np.linalg.eigvals(design(p).phi))))
+    by_id = {r.id: r for r in found}
+    # independent predictions on the evidence model: a nonzero closed-loop pole; C has other rows than C_r
+    assert by_id["phi_nilpotent"].verdict == (REFUTED if rho > 1e-6 else CONFIRMED)
+    assert by_id["eq9_KQ_notation"].verdict == (REFUTED if p.C.shape[0] != p.r else CONFIRMED)
+    for r in found:
+        assert r.paper_level and any(m.passed is not None for m in r.measurements), r.id
+
+
+def _res(verdict, kind="theorem"):
+    return CheckResult("x", "claim", "(1)", verdict, kind=kind, reason="r")
+
+
+@pytest.mark.parametrize("verdicts, expected", [
+    ([(CONFIRMED, "theorem")], EXIT_OK),
+    ([(REFUTED, "theorem")], EXIT_FAILED),
+    ([(REFUTED, "hypothesis")], EXIT_FAILED),
+    ([(REFUTED, "notation"), (CONFIRMED, "theorem")], EXIT_OK),
+    ([(CONDITIONAL, "theorem"), (NOT_REPRODUCIBLE, "example"), (NOT_APPLICABLE, "theorem")], EXIT_OK),
+    ([(ERROR, "notation")], EXIT_FAILED),
+    ([(ERROR, "theorem")], EXIT_FAILED),
+])
+def test_exit_code_counts_only_claims_about_the_model(verdicts, expected):
+    assert _exit_code([_res(v, k) for v, k in verdicts]) == expected
+
+
+# ------------------------------------------------------------------ point 5: literal (8) split
+def test_literal_cost_refutation_says_how_much_it_matters():
+    """The quadrotor's gain per step against J_c: refuted and negligible (|slope|·K far below J_c); darex-11's is
+    not negligible. Predicted from the check's own reported slope and J_c (both measured, graded elsewhere)."""
+    for name in ("quadrotor", "darex-11"):
+        res = results(name)["literal_cost_8"]
+        if res.verdict != REFUTED:
+            continue
+        mv = {m.name: m.value for m in res.measurements}
+        slope = mv["predicted slope of J_c(N) (best steady state)"]
+        Jc = mv["J_c(law (15))"]
+        from lqt_verify import tolerances as tol
+
+        negligible = abs(slope) * variant(name).horizon / abs(Jc) <= tol.LITERAL_GAIN_NEGLIGIBLE
+        assert ("and negligible in practice" in res.reason) == negligible, res.reason
+        assert "refuted" in res.reason
+
+
+# ------------------------------------------------------------------ point 6: measurements that cannot fail
+_PERTURB_VARIANTS = ["dc-motor", "washout-zero-at-1", "cartpole-underactuated"]
+
+
+@pytest.mark.parametrize("name", _PERTURB_VARIANTS)
+def test_every_graded_measurement_can_change_its_verdict(name):
+    """Re-run each check with one graded measurement flipped to the other side of its tolerance
+    (:func:`lqt_verify.results.perturbed`): a confirmed verdict must change for every one of them, a refuted or
+    conditional one when the flipped measurement is its only failure. A measurement whose flip changes nothing
+    could not have failed (or the verdict ignores it): it must be reported as info."""
+    ev = Evaluation(variant(name))
+    stuck = []
+    for cid in check_ids():
+        base = run_check(cid, ev)
+        graded = [m for m in base.measurements if m.passed is not None]
+        failing = [m for m in graded if m.passed is False]
+        for i, m in enumerate(graded):
+            must = base.verdict == CONFIRMED or (m.passed is False and len(failing) == 1)
+            if not must:
+                continue
+            with perturbed(cid, i) as state:
+                again = run_check(cid, ev)
+            assert state["done"], f"{cid}: measurement {i} was not recorded again"
+            if again.verdict == base.verdict:
+                stuck.append(f"{cid}: {m.name} ({base.verdict})")
+    assert not stuck, "verdicts that no perturbation of these measurements changes:\n" + "\n".join(stuck)
+
+
+def test_identities_and_tautologies_are_information():
+    res = results("double-integrator")
+    assert res["extrapolation_constant"].details.get("by_identity")
+    assert all(m.passed is None for m in res["extrapolation_constant"].measurements)
+    fm = [m for m in res["thm2_zero_error"].measurements if m.name.startswith("‖F M − I‖")]
+    assert fm and all(m.passed is None for m in fm)
+    phin = [m for m in res["phi_nilpotent"].measurements if m.name == "‖φ^n‖₂"]
+    assert phin and phin[0].passed is None
+    gap = res["preview_optimality_gap"]
+    graded_constant = [m for m in gap.measurements if m.name.startswith("[constant] J_(17)/J_(15)")]
+    assert graded_constant and all(m.passed is None for m in graded_constant)
+
+
+# ------------------------------------------------------------------ issue 10 point 5: no error on valid models
+def _delay_chain(n=6):
+    A = np.diag(np.ones(n - 1), -1)  # x_(i+1)(k+1) = x_i(k): a chain of unit delays
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    Cr = np.zeros((1, n))
+    Cr[0, -1] = 1.0
+    return TrackingProblem(A, B, Cr, Q1=np.eye(n), Q2=np.eye(1), R=np.eye(1), name="delay-chain")
+
+
+def test_reachability_index_of_a_delay_chain():
+    p = _delay_chain(6)
+    # rank [B, AB, …, A^(k−1)B] = k for the shift: the index is n; an uncontrollable pair has none
+    assert reachability_index(p.A, p.B) == 6
+    assert reachability_index(np.diag([0.5, 0.7]), np.array([[1.0], [0.0]])) is None
+
+
+def _variant(problem, *, x0, r, horizon=200):
+    K = horizon
+    refs = {"ramp": np.outer(np.arange(K + 1) / K, r)}
+    return Variant(name=problem.name, description="test model", source="constructed in this test",
+                   problem=problem, x0=np.asarray(x0, float), r_const=np.asarray(r, float), horizon=K,
+                   references=refs)
+
+
+def test_centered_qp_on_a_delay_chain_is_not_an_error():
+    v = _variant(_delay_chain(6), x0=np.arange(6.0), r=[1.0])
+    res = run_checks(v, only=["ih_vs_centered_qp"])[0]
+    assert res.verdict == CONFIRMED, res.reason  # law (15) is the centered LQR: true wherever it applies
+
+
+def test_zero_reference_at_rest_is_not_an_error():
+    p = _delay_chain(3)
+    v = Variant(name="at-rest", description="x0 = 0, zero references", source="constructed in this test",
+                problem=p, x0=np.zeros(3), r_const=np.zeros(1), horizon=60,
+                references={"zero": np.zeros((61, 1)), "ramp": np.outer(np.arange(61) / 60, [1.0])})
+    res = run_checks(v, only=["preview_optimality_gap"])[0]
+    assert res.verdict == CONFIRMED, res.reason
