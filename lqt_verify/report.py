@@ -29,7 +29,8 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .results import ERROR, VERDICTS, CheckResult, to_jsonable
+from .results import (CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED, VERDICTS,
+                      CheckResult, to_jsonable)
 
 __all__ = ["ReportSummary", "atomic_write_text", "safe_stem", "provenance", "variant_meta", "render_report",
            "write_report", "render_error_page", "render_index", "write_index", "preload", "SIM_SEED"]
@@ -320,8 +321,23 @@ def _check_sections(results: Sequence[CheckResult]) -> list[dict]:
             if len(other_text) > 4000:
                 other_text = other_text[:4000] + "\n… (truncated; the full data is in the JSON file)"
         out.append({"res": res, "anchor": _anchor(res.id), "tables": tables, "plots": plots,
-                    "traceback": details.get("traceback"), "other": other_text})
+                    "traceback": details.get("traceback"), "other": other_text,
+                    "summary": _summary_measurements(res), "kind_text": KINDS.get(res.kind, "")})
     return out
+
+
+#: measurements shown per check in the verdict table (every failing one is shown, whatever this limit)
+VERDICT_TABLE_MEASUREMENTS = 4
+
+
+def _summary_measurements(res: CheckResult) -> dict:
+    """The measurements of the verdict table: every failing one first, then passing, then information,
+    at most :data:`VERDICT_TABLE_MEASUREMENTS` in all unless more fail (a ✗ is never hidden)."""
+    failed = [m for m in res.measurements if m.passed is False]
+    graded = [m for m in res.measurements if m.passed is True]
+    info = [m for m in res.measurements if m.passed is None]
+    shown = failed + (graded + info)[:max(0, VERDICT_TABLE_MEASUREMENTS - len(failed))]
+    return {"shown": shown, "more": len(res.measurements) - len(shown)}
 
 
 def _counts(verdicts: Iterable[str]) -> dict[str, int]:
@@ -369,8 +385,9 @@ def render_report(model, results: Sequence[CheckResult], *, command: str | None 
         "design": des,
         "eig": _eigen_section(variant, des["phi"]),
         "tracking": _tracking_section(ev),
-        "checks": _check_sections(results),
-        "counts": _counts(r.verdict for r in results),
+        "checks": _check_sections([r for r in results if not r.paper_level]),
+        "paper_level": _check_sections([r for r in results if r.paper_level]),
+        "counts": _counts(r.verdict for r in results if not r.paper_level),
         "prov": prov,
         "estimator": variant.estimator,
     }
@@ -393,21 +410,28 @@ class ReportSummary:
     html: str | None = None
     json: str | None = None
     seconds: float = 0.0
+    paper_level: list[str] = field(default_factory=list)
+    """ids of the checks among ``verdicts`` that are paper-level findings (model-independent, shown once)"""
+
+    @property
+    def model_verdicts(self) -> dict[str, str]:
+        """``verdicts`` without the paper-level findings: the verdicts on claims about this model."""
+        return {c: v for c, v in self.verdicts.items() if c not in self.paper_level}
 
     @property
     def worst(self) -> str:
         if self.error:
             return ERROR
-        vs = set(self.verdicts.values())
-        for v in (ERROR, "refuted", "conditional", "not-reproducible", "confirmed", "not-applicable"):
+        vs = set(self.model_verdicts.values())
+        for v in (ERROR, REFUTED, CONDITIONAL, NOT_REPRODUCIBLE, CONFIRMED, NOT_APPLICABLE):
             if v in vs:
                 return v
-        return "not-applicable"
+        return NOT_APPLICABLE
 
     def as_dict(self) -> dict:
         return {"name": self.name, "stem": self.stem, "description": self.description, "case": self.case,
                 "verdicts": dict(self.verdicts), "error": self.error, "html": self.html, "json": self.json,
-                "seconds": self.seconds}
+                "seconds": self.seconds, "paper_level": list(self.paper_level)}
 
 
 def write_report(model, results: Sequence[CheckResult], out_dir, *, stem: str | None = None,
@@ -432,21 +456,25 @@ def write_report(model, results: Sequence[CheckResult], out_dir, *, stem: str | 
     atomic_write_text(out_dir / f"{stem}.json", js)
     atomic_write_text(out_dir / f"{stem}.html", html)
     return ReportSummary(name=variant.name, stem=stem, description=variant.description, case=variant.problem.case,
-                         verdicts={r.id: r.verdict for r in results}, html=f"{stem}.html", json=f"{stem}.json")
+                         verdicts={r.id: r.verdict for r in results}, html=f"{stem}.html", json=f"{stem}.json",
+                         paper_level=[r.id for r in results if r.paper_level])
 
 
 def render_index(summaries: Sequence[ReportSummary], *, command: str | None = None, seconds: float | None = None,
                  prov: dict | None = None) -> str:
     """``index.html``: every model with its verdict badges and a checks × models matrix."""
     check_order: list[str] = []
+    paper_level: dict[str, tuple[str, ReportSummary]] = {}  # id -> (verdict, the first model that measured it)
     for s in summaries:
-        for cid in s.verdicts:
-            if cid not in check_order:
+        for cid, verdict in s.verdicts.items():
+            if cid in s.paper_level:
+                paper_level.setdefault(cid, (verdict, s))
+            elif cid not in check_order:
                 check_order.append(cid)
-    totals = _counts(v for s in summaries for v in s.verdicts.values())
+    totals = _counts(v for s in summaries for v in s.model_verdicts.values())
     return _render_template("index.html", summaries=list(summaries), checks=check_order, anchor=_anchor,
                             totals=totals, prov=prov if prov is not None else provenance(command=command),
-                            seconds=seconds, counts=_counts)
+                            seconds=seconds, counts=_counts, paper_level=paper_level)
 
 
 def write_index(summaries: Sequence[ReportSummary], out_dir, *, command: str | None = None,
