@@ -201,3 +201,37 @@ def test_progress_bar_on_a_terminal():
     plain = io.StringIO()
     cli._Progress(plain, 1)(1, 1, ReportSummary(name="b", stem="b", error="boom"))
     assert plain.getvalue() == "[1/1] b: ERROR boom (0.0 s)\n"
+
+
+def test_report_names_are_unique_and_the_index_links_each(capsys, tmp_path, fixture_checks):
+    """Three model files named a, a-2, a: three distinct reports (none overwritten) and three index links."""
+    import re
+
+    from lqt_verify.modelfile import dump_model, read_model_dict
+
+    base = read_model_dict(EXAMPLES / "dc_motor.toml")
+    paths = []
+    for i, name in enumerate(["a", "a-2", "a"]):
+        data = dict(base, name=name, description=f"model number {i}")
+        paths.append(str(dump_model(data, tmp_path / f"m{i}.toml")))
+    out_dir = tmp_path / "out"
+    code, out, err = _run(capsys, "report", "--model", *paths, "--out", str(out_dir), "--only", "cli.dare",
+                          "--jobs", "1")
+    assert code == 0, err
+    htmls = sorted(p.name for p in out_dir.glob("*.html") if p.name != "index.html")
+    assert len(htmls) == 3 and len(set(htmls)) == 3, htmls
+    descriptions = {json.loads((out_dir / h.replace(".html", ".json")).read_text())["variant"]["description"]
+                    for h in htmls}
+    assert descriptions == {"model number 0", "model number 1", "model number 2"}  # nothing overwritten
+    index = (out_dir / "index.html").read_text(encoding="utf-8")
+    linked = set(re.findall(r'href="([^"#]+\.html)"', index))
+    assert set(htmls) <= linked, (htmls, linked)
+
+
+def test_unique_stems():
+    from lqt_verify.runner import ModelSpec, unique_stems
+
+    specs = [ModelSpec("model", f"/x/{i}.toml", name=n) for i, n in enumerate(["a", "a-2", "a", "A", "index", "a-3"])]
+    stems = unique_stems(specs)
+    assert len({s.lower() for s in stems}) == len(stems) and "index" not in {s.lower() for s in stems}
+    assert stems[:3] == ["a", "a-2", "a-3"]

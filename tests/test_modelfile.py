@@ -223,3 +223,77 @@ def test_default_horizon_makes_theorem1_measurable():
     """A true theorem on a slow model: with the default horizon, Theorem 1 is confirmed."""
     res = run_check("thm1_stability", variant_from_dict(SLOW))
     assert res.verdict == CONFIRMED, res.reason
+
+
+def test_explicit_horizon_is_bounded_by_its_memory(tmp_path):
+    """horizon = 1e9 is a one-line ModelFileError stating the memory it would need and the bound, not a
+    MemoryError; the largest admitted horizon is K(n + m + r)·8·factor <= MAX_HORIZON_BYTES."""
+    from lqt_verify import modelfile as mf
+
+    n, m, r = 3, 2, 2  # MODEL's dimensions
+    per_step = (n + m + r) * 8 * mf.HORIZON_MEMORY_FACTOR
+    k_max = mf.MAX_HORIZON_BYTES // per_step
+    with pytest.raises(ModelFileError) as info:
+        load_model(_write(tmp_path, _mutated(horizon=10 ** 9), ".toml"))
+    msg = str(info.value)
+    assert "\n" not in msg and "key 'horizon'" in msg
+    assert f"expected at most {k_max} steps" in msg and "found 1000000000" in msg
+    need = 10 ** 9 * per_step / 1024 ** 4
+    assert f"≈ {need:.3g} TiB" in msg and "MAX_HORIZON_BYTES = 2 GiB" in msg
+    with pytest.raises(ModelFileError, match=rf"expected at most {k_max} steps"):
+        load_model(_write(tmp_path, _mutated(horizon=k_max + 1), ".npz"))
+    ok = load_model(_write(tmp_path, _mutated(horizon=k_max), ".toml"))
+    assert ok.horizon == k_max and ok.references["ramp_then_hold"].shape == (k_max + 1, 2)
+
+
+@pytest.mark.parametrize("ext", [".toml", ".npz", ".mat"])
+def test_empty_file(tmp_path, ext):
+    path = tmp_path / f"empty{ext}"
+    path.write_bytes(b"")
+    with pytest.raises(ModelFileError, match=r"empty\S*: expected a model file, found an empty file \(0 bytes\)"):
+        load_model(path)
+
+
+def test_files_that_cannot_be_read(tmp_path, monkeypatch):
+    import builtins
+
+    import scipy.io
+
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('name = "Ångström"\n'.encode("latin-1"))
+    with pytest.raises(ModelFileError, match=r"latin\.toml: expected UTF-8 text .* byte 0xc5 at offset 8"):
+        load_model(latin)
+    folder = tmp_path / "folder.mat"
+    folder.mkdir()
+    with pytest.raises(ModelFileError, match=r"folder\.mat: expected an existing model file, found a directory"):
+        load_model(folder)
+    novars = tmp_path / "novars.mat"
+    scipy.io.savemat(novars, {})
+    with pytest.raises(ModelFileError, match=r"novars\.mat: expected the model's variables .* with none"):
+        load_model(novars)
+    junk = tmp_path / "junk.mat"
+    junk.write_bytes(b"MATLAB? no" * 30)
+    with pytest.raises(ModelFileError, match=r"junk\.mat: expected a MATLAB \.mat file"):
+        load_model(junk)
+    # permission denied (injected: the tests may run as root, who reads any file)
+    good = _write(tmp_path, MODEL, ".toml")
+    real_open = builtins.open
+
+    def denying_open(file, *a, **k):
+        if Path(file) == good:
+            raise PermissionError(13, "Permission denied", str(file))
+        return real_open(file, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", denying_open)
+    with pytest.raises(ModelFileError, match=r"model\.toml: expected a readable model file, found Permission denied"):
+        load_model(good)
+
+
+def test_complex_arrays_in_a_file_are_refused(tmp_path):
+    path = _write(tmp_path, MODEL, ".npz")
+    data = dict(np.load(path))
+    data["B"] = data["B"] + 1e-3j
+    with open(path, "wb") as fh:
+        np.savez(fh, **data)
+    with pytest.raises(ModelFileError, match=r"key 'B': expected real numbers, found complex values"):
+        load_model(path)
