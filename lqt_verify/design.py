@@ -25,6 +25,7 @@ The paper's algebraic forms are kept in :func:`state_feedback_gain_paper_form` a
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +59,8 @@ __all__ = [
     "steady_state",
     "Regulator",
     "regulator",
+    "steady_state_error",
+    "settling_horizon",
     "paper_pinv_tracker",
     "design",
 ]
@@ -83,8 +86,13 @@ def _gain_factor(B, R, P, *, what: str = "R + BᵀPB"):
     except (np.linalg.LinAlgError, ValueError):
         raise DAREError(f"{what} of (9): R is not positive definite (Cholesky failed), the gain solve is "
                         "undefined") from None
-    w, V = np.linalg.eigh(0.5 * (P + P.T))
-    Ph = (V * np.sqrt(np.clip(w, 0.0, None))).T  # PhᵀPh = P (up to the clipped round-off negatives)
+    # P = D P̃ D with D = diag(2^round(log2 √P_ii)) (exact), so that the square root does not depend on the
+    # state units (an eigendecomposition of a badly scaled P is not scaling-equivariant)
+    dp = np.sqrt(np.clip(np.diag(P), 0.0, None))
+    dp = np.where(dp > 0, np.exp2(np.round(np.log2(np.where(dp > 0, dp, 1.0)))), 1.0)
+    Pt = P / (dp[:, None] * dp[None, :])
+    w, V = np.linalg.eigh(0.5 * (Pt + Pt.T))
+    Ph = (V * np.sqrt(np.clip(w, 0.0, None))).T * dp[None, :]  # PhᵀPh = P (up to the clipped negatives)
     W = np.vstack([Lr, Ph @ B])
     Rw = np.linalg.qr(W, mode="r")[:m, :m]
     sv = np.linalg.svd(Rw, compute_uv=False)
@@ -109,11 +117,18 @@ def _solve_gain(A, B, R, P, rhs=None):
         target = np.vstack([np.zeros((m, A.shape[1])), Ph @ A])
         K = np.linalg.lstsq(W, target, rcond=None)[0]
     else:
-        K = sla.solve_triangular(Rw, sla.solve_triangular(Rw, rhs, trans="T"))
+        K = np.linalg.solve(Rw, np.linalg.solve(Rw.T, rhs))  # Rw is m × m triangular (G = RwᵀRw)
     return K, cond_W
 
 
-def dare_residual(A, B, Q, R, P) -> float:
+def _dare_residual_raw(A, B, Q, R, P) -> float:
+    K, _ = _solve_gain(A, B, R, P)
+    res = Q + A.T @ P @ A - (B.T @ P @ A).T @ K - P
+    den = np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P)
+    return float(np.linalg.norm(res) / max(den, np.finfo(float).tiny))
+
+
+def dare_residual(A, B, Q, R, P, *, balanced: bool = True) -> float:
     """Relative residual of the DARE (9).
 
     .. math::
@@ -121,14 +136,19 @@ def dare_residual(A, B, Q, R, P) -> float:
         \\rho = \\frac{\\| Q + A^T P A - A^T P B (R + B^T P B)^{-1} B^T P A - P \\|_F}
                      {\\|Q\\|_F + \\|A^T P A\\|_F + \\|P\\|_F}
 
+    evaluated, by default, in the balanced coordinates of :func:`_balance_dare` (A_b = D⁻¹AD, B_b = D⁻¹B,
+    Q_b = DQD, P_b = DPD): the Frobenius norms of the user's coordinates weight the entries by the
+    arbitrary state units, so the same P in micrometres and in metres would have residuals that differ by
+    orders of magnitude. ``balanced=False`` gives the residual in the user's coordinates.
+
     The term :math:`(R + B^T P B)^{-1} B^T P A = K_x` is computed by :func:`_solve_gain` (the stacked
     square-root form), so a G that is singular in floating point does not stop the evaluation.
     """
     A, B, Q, R, P = (np.asarray(M, dtype=float) for M in (A, B, Q, R, P))
-    K, _ = _solve_gain(A, B, R, P)
-    res = Q + A.T @ P @ A - (B.T @ P @ A).T @ K - P
-    den = np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P)
-    return float(np.linalg.norm(res) / max(den, np.finfo(float).tiny))
+    if not balanced:
+        return _dare_residual_raw(A, B, Q, R, P)
+    A_b, B_b, Q_b, R_b, d = _balance_dare(A, B, Q, R)
+    return _dare_residual_raw(A_b, B_b, Q_b, R_b, P * d[:, None] * d[None, :])
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,7 +157,9 @@ class DARESolution:
 
     P: np.ndarray
     solver: str
-    """``"scipy"`` (:func:`scipy.linalg.solve_discrete_are`) or ``"slycot"`` (SLICOT SB02OD)"""
+    """``"scipy"`` (:func:`scipy.linalg.solve_discrete_are`), ``"slycot"`` (SLICOT SB02OD), and only when
+    both failed ``"slycot-sg02ad"`` (SLICOT SG02AD) or ``"hewer"`` (Hewer's iteration from a stabilizing
+    gain, :func:`_hewer_dare`)"""
     refinement_steps: int
     """Newton (Kleinman–Hewer) steps applied to the solver's P"""
     residual: float
@@ -192,11 +214,17 @@ def dare_residual_tolerance(A, B, Q, R, P) -> float:
             \\frac{\\|Q\\| + \\|A^TPA\\| + \\|A^TPB\\|\\,\\|K_x\\| + \\|P\\|}{\\|Q\\| + \\|A^TPA\\| + \\|P\\|}\\Big)
 
     where :math:`\\kappa_W = \\operatorname{cond}[R^{1/2}; P^{1/2}B] = \\sqrt{\\operatorname{cond}(R + B^TPB)}`.
-    After Newton refinement the residual is at the level of its own rounding error; a residual above
+    Evaluated in the balanced coordinates, like :func:`dare_residual`. After Newton refinement the
+    residual is at the level of its own rounding error; a residual above
     τ means the solve (or the refinement) did not converge. τ never exceeds the former fixed bound
     DARE_RESIDUAL_RTOL (1e-9): above it a residual certifies nothing about P.
     """
     A, B, Q, R, P = (np.asarray(M, dtype=float) for M in (A, B, Q, R, P))
+    A_b, B_b, Q_b, R_b, d = _balance_dare(A, B, Q, R)
+    return _residual_tolerance_raw(A_b, B_b, Q_b, R_b, P * d[:, None] * d[None, :])
+
+
+def _residual_tolerance_raw(A, B, Q, R, P) -> float:
     _, _, _, _, floor = _residual_matrix(A, B, Q, R, P)
     den = np.linalg.norm(Q) + np.linalg.norm(A.T @ P @ A) + np.linalg.norm(P)
     return float(min(tol.DARE_RESIDUAL_RTOL, tol.DARE_RESIDUAL_SAFETY * floor / max(den, np.finfo(float).tiny)))
@@ -219,7 +247,9 @@ def stein_condition(phi) -> float:
     for _ in range(3):
         E = rng.standard_normal((n, n))
         E = E + E.T
-        X = sla.solve_discrete_lyapunov(phi.T, E)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sla.LinAlgWarning)
+            X = sla.solve_discrete_lyapunov(phi.T, E)
         est = max(est, float(np.linalg.norm(X) / np.linalg.norm(E)))
     return 10.0 * est
 
@@ -245,7 +275,9 @@ def _newton_refine(A, B, Q, R, P, *, max_steps: int):
         if best <= floor or _spectral_radius(phi) >= 1.0:
             break
         try:
-            X = sla.solve_discrete_lyapunov(phi.T, Res)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", sla.LinAlgWarning)
+                X = sla.solve_discrete_lyapunov(phi.T, Res)
         except (np.linalg.LinAlgError, ValueError):
             break
         if not np.all(np.isfinite(X)):
@@ -283,13 +315,25 @@ def _slycot_dare(A, B, Q, R):
     return np.asarray(X, dtype=float)
 
 
-_SOLVERS = {"scipy": _scipy_dare, "slycot": _slycot_dare}
+def _slycot_sg02ad(A, B, Q, R):
+    """SLICOT SG02AD (the descriptor-pencil sibling of SB02OD, E = I), called as :func:`control.dare` does."""
+    from slycot import sg02ad
+
+    n, m = B.shape
+    out = sg02ad("D", "B", "N", "U", "N", "N", "S", "R", n, m, 0, np.array(A, order="F"), np.eye(n, order="F"),
+                 np.array(B, order="F"), np.array(Q, order="F"), np.array(R, order="F"), np.zeros((n, m), order="F"))
+    return np.asarray(out[1], dtype=float)
+
+
+_SOLVERS = {"scipy": _scipy_dare, "slycot": _slycot_dare, "slycot-sg02ad": _slycot_sg02ad}
+_ORDER = ("scipy", "slycot", "slycot-sg02ad", "hewer")
 
 
 def _try_solver(name, A, B, Q, R):
     """(P, error message): the solver's P symmetrized, or None with the reason it is unusable."""
     try:
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
             P = _SOLVERS[name](A, B, Q, R)
     except ImportError as exc:
         return None, f"{name} not available ({exc})"
@@ -301,6 +345,29 @@ def _try_solver(name, A, B, Q, R):
     return 0.5 * (P + P.T), None
 
 
+def _balance_dare(A, B, Q, R):
+    """The DARE (9) in balanced coordinates: x = D x_b, u = E u_b with E = diag(R)^(-1/2) and D from
+    :func:`~lqt_verify.problem.system_balance` of (A, B E, F) with FᵀF = Q.
+
+    Returns ``(A_b, B_b, Q_b, R_b, d)`` with A_b = D⁻¹AD, B_b = D⁻¹BE, Q_b = DQD, R_b = ERE; the
+    stabilizing solutions are related by P = D⁻¹ P_b D⁻¹. Every step of :func:`solve_dare_certified`
+    (solvers, Newton refinement, residual test) works on this form, so a change of state or input units
+    changes nothing but the power-of-2 rounding of D.
+    """
+    from .problem import _factor_psd, system_balance
+
+    rd = np.diag(R)
+    e = 1.0 / np.sqrt(rd) if np.all(rd > 0) else np.ones(R.shape[0])
+    Bu = B * e[None, :]
+    Ru = R * e[:, None] * e[None, :]
+    F = _factor_psd(Q)
+    d = system_balance(A, inputs=(Bu,), outputs=(F,) if F.shape[0] else ())
+    A_b = A * d[None, :] / d[:, None]
+    B_b = Bu / d[:, None]
+    Q_b = Q * d[:, None] * d[None, :]
+    return A_b, B_b, 0.5 * (Q_b + Q_b.T), 0.5 * (Ru + Ru.T), d
+
+
 def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESolution:
     """Stabilizing solution of the DARE (9) from two independent solvers, refined and certified.
 
@@ -308,6 +375,8 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
 
         P = Q + A^T P A - A^T P B [B^T P B + R]^{-1} B^T P A
 
+    0. The data are balanced (:func:`_balance_dare`); steps 1–4 and the residual in
+       ``DARESolution.residual`` are in the balanced coordinates, P is returned in the user's.
     1. :func:`scipy.linalg.solve_discrete_are` (QZ of the extended symplectic pencil) and SLICOT
        SB02OD through slycot (:func:`_slycot_dare`) are both run.
     2. The first usable one (scipy, else slycot) is refined by Newton (Kleinman–Hewer) steps
@@ -315,7 +384,9 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
     3. It is accepted when its relative residual is at most :func:`dare_residual_tolerance` (a
        tolerance scaled by cond(R + BᵀPB), not one fixed number) and ρ(A − B K_x) ≤ 1 − STABILITY_MARGIN;
        otherwise the other solver's P is refined and judged the same way.
-    4. The accepted P is cross-checked against the other solver's unrefined P:
+    3b. When both fail, SLICOT SG02AD and then Hewer's iteration from a stabilizing gain
+        (:func:`_hewer_dare`) are tried the same way.
+    4. The accepted P is cross-checked against another solver's unrefined, stabilizing P:
        ‖ΔP‖ ≲ κ·(‖res‖ + ‖res_other‖) with κ = :func:`stein_condition` (first-order perturbation of (9)).
 
     The solution exists and is unique when (A, B) is stabilizable and :math:`(Q^{1/2}, A)` has no
@@ -333,20 +404,25 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
     G. A. Hewer, "An iterative technique for the computation of the steady state gains for the discrete
     optimal regulator", IEEE Trans. Automatic Control 16(4), 1971. SLICOT SB02OD documentation.
     """
-    A, B, Q, R = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
+    A0, B0, Q0, R0_ = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
+    A, B, Q, R, d = _balance_dare(A0, B0, Q0, R0_)
     raw = {name: _try_solver(name, A, B, Q, R) for name in ("scipy", "slycot")}
     failures: list[str] = []
     not_stabilizing: list[str] = []
-    for name in ("scipy", "slycot"):
+    for name in _ORDER:
+        if name == "slycot-sg02ad":  # third, only when both failed
+            raw[name] = _try_solver(name, A, B, Q, R)
+        if name == "hewer":  # last: Hewer's iteration from a stabilizing gain
+            raw[name] = _hewer_dare(A, B, Q, R, raw)
         P0, err = raw[name]
         if P0 is None:
             failures.append(err)
             continue
         try:
-            res0 = dare_residual(A, B, Q, R, P0)
+            res0 = _dare_residual_raw(A, B, Q, R, P0)
             P, steps = _newton_refine(A, B, Q, R, P0, max_steps=max_refinement_steps)
-            res = dare_residual(A, B, Q, R, P)
-            tau = dare_residual_tolerance(A, B, Q, R, P)
+            res = _dare_residual_raw(A, B, Q, R, P)
+            tau = _residual_tolerance_raw(A, B, Q, R, P)
             K, cond_W = _solve_gain(A, B, R, P)
         except DAREError as exc:
             failures.append(f"{name}: {exc}")
@@ -361,19 +437,9 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
             not_stabilizing.append(f"{name}: spectral radius {rho:.12g} >= 1 − {tol.STABILITY_MARGIN:g}")
             continue
         kappa = stein_condition(phi)
-        other = "slycot" if name == "scipy" else "scipy"
-        P1, err1 = raw[other]
-        cross, cross_tol = float("nan"), float("nan")
-        if P1 is not None:
-            try:
-                R0, _, _, _, floor0 = _residual_matrix(A, B, Q, R, P)
-                R1, _, _, _, floor1 = _residual_matrix(A, B, Q, R, P1)
-                nP = max(float(np.linalg.norm(P)), np.finfo(float).tiny)
-                cross = float(np.linalg.norm(P - P1) / nP)
-                cross_tol = float(tol.CROSS_CHECK_SAFETY * kappa * (np.linalg.norm(R0) + np.linalg.norm(R1)
-                                                                     + floor0 + floor1) / nP)
-            except DAREError as exc:
-                err1 = f"{other}: {exc}"
+        cross, cross_tol, err1 = _cross_check(A, B, Q, R, P, kappa, name, raw)
+        P = P / (d[:, None] * d[None, :])  # back to the user's coordinates: P = D⁻¹ P_b D⁻¹
+        P = 0.5 * (P + P.T)
         P.setflags(write=False)
         return DARESolution(P=P, solver=name, refinement_steps=steps, residual=res, residual_tol=tau,
                             residual_unrefined=res0, spectral_radius=rho, cond_gain=cond_W,
@@ -384,6 +450,86 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
             "DARE (9): P does not stabilize A − B·Kx (a closed-loop eigenvalue on or outside the unit circle): "
             + "; ".join(not_stabilizing + failures))
     raise DAREError("DARE (9): no solver gave an acceptable stabilizing solution: " + "; ".join(failures))
+
+
+def _cross_check(A, B, Q, R, P, kappa, name, raw):
+    """(‖P − P_other‖/‖P‖, its bound, why not) against the first other solver whose raw P is stabilizing."""
+    reasons = []
+    for other in _ORDER:
+        if other == name or other not in raw:
+            continue
+        P1, err1 = raw[other]
+        if P1 is None:
+            reasons.append(err1)
+            continue
+        try:
+            R0, _, _, _, floor0 = _residual_matrix(A, B, Q, R, P)
+            R1, _, phi1, _, floor1 = _residual_matrix(A, B, Q, R, P1)
+        except DAREError as exc:
+            reasons.append(f"{other}: {exc}")
+            continue
+        rho1 = _spectral_radius(phi1)
+        if rho1 >= 1:
+            reasons.append(f"{other}: its P does not stabilize (ρ = {rho1:.6g})")
+            continue
+        nP = max(float(np.linalg.norm(P)), np.finfo(float).tiny)
+        cross = float(np.linalg.norm(P - P1) / nP)
+        bound = float(tol.CROSS_CHECK_SAFETY * kappa * (np.linalg.norm(R0) + np.linalg.norm(R1) + floor0 + floor1)
+                      / nP)
+        return cross, bound, None
+    return float("nan"), float("nan"), "; ".join(r for r in reasons if r) or "no other solver"
+
+
+def _hewer_dare(A, B, Q, R, raw, *, max_iter: int = 200):
+    """(P, error): Hewer's iteration P_{k+1} = φ_kᵀP_{k+1}φ_k + Q + K_kᵀRK_k from a stabilizing K_0.
+
+    K_0 = 0 when A is stable; otherwise the gain of the auxiliary DARE with Q + ‖Q‖₂·I (full rank, so its
+    symplectic pencil has no eigenvalue on the unit circle) from scipy or slycot. Monotone convergence
+    to the stabilizing solution from any stabilizing K_0 (Hewer, IEEE TAC 16, 1971); used when both
+    Schur-vector solvers fail, e.g. when closed-loop poles are so close to the unit circle that scipy
+    refuses the pencil.
+    """
+    n = A.shape[0]
+    if _spectral_radius(A) < 1 - tol.STABILITY_MARGIN:
+        K = np.zeros((B.shape[1], n))
+    else:
+        Qa = Q + max(float(np.linalg.norm(Q, 2)), np.finfo(float).tiny) * np.eye(n)
+        K = None
+        for name in ("scipy", "slycot"):
+            Pa, _ = _try_solver(name, A, B, Qa, R)
+            if Pa is None:
+                continue
+            try:
+                Ka, _ = _solve_gain(A, B, R, Pa)
+            except DAREError:
+                continue
+            if _spectral_radius(A - B @ Ka) < 1 - tol.STABILITY_MARGIN:
+                K = Ka
+                break
+        if K is None:
+            return None, "hewer: no stabilizing initial gain (A unstable, auxiliary DARE failed)"
+    P = None
+    for _ in range(max_iter):
+        phi = A - B @ K
+        if _spectral_radius(phi) >= 1:
+            return None, "hewer: an iterate lost stability"
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sla.LinAlgWarning)
+            try:
+                Pn = sla.solve_discrete_lyapunov(phi.T, Q + K.T @ R @ K)
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                return None, f"hewer: Stein solve failed ({exc})"
+        Pn = 0.5 * (Pn + Pn.T)
+        if not np.all(np.isfinite(Pn)):
+            return None, "hewer: non-finite iterate"
+        try:
+            K, _ = _solve_gain(A, B, R, Pn)
+        except DAREError as exc:
+            return None, f"hewer: {exc}"
+        if P is not None and np.linalg.norm(Pn - P) <= 1e-14 * np.linalg.norm(Pn):
+            return Pn, None
+        P = Pn
+    return P, None  # not converged to 1e-14: the refinement and the residual test decide
 
 
 def solve_dare(A, B, Q, R) -> np.ndarray:
@@ -633,12 +779,37 @@ class Tracker:
 
     def control(self, x, r_k, r_k1, r_k2=None, *, law: str = "preview") -> np.ndarray:
         """One control sample of law (15) (``law="preview"``) or (17) (``law="extrapolation"``)."""
-        if law == "preview":
-            return -self.Kx @ x + self.KQ @ r_k1 - self.KS @ r_k2
-        if law == "extrapolation":
-            return -self.Kx @ x + self.KS @ r_k + (self.KQ - 2 * self.KS) @ r_k1
+        ref = np.vstack([np.asarray(r, dtype=float).reshape(1, -1) for r in (r_k, r_k1, r_k2 if r_k2 is not None
+                                                                               else r_k1)])
+        if law == "preview" and r_k2 is None:
+            from .errors import InputError
+
+            raise InputError("r_k2: the preview law (15) needs r_{k+2}, found None")
+        return -self.Kx @ np.asarray(x, dtype=float) + self.feedforward(ref, law=law, held=False)[0]
+
+    def feedforward(self, reference, *, law: str = "preview", held: bool = True) -> np.ndarray:
+        """The reference part v_k of law (15) or (17), for k = 0 … K − 1 of a reference with rows r_0 … r_K.
+
+        .. math::
+
+            v_k = K_Q r_{k+1} - K_S r_{k+2} \\quad (15), \\qquad
+            v_k = K_S r_k + (K_Q - 2 K_S) r_{k+1} \\quad (17)
+
+        so that :math:`u_k = -K_x x_k + v_k`. The preview law's last sample needs r_{K+1}: with ``held``
+        (the convention of :func:`lqt_verify.simulate`) it is taken as r_K; without, the reference must
+        have the extra row and K is one less. This is the one definition of the two laws' feedforward
+        that the simulation and the checks use.
+        """
         from .errors import InputError
 
+        ref = np.asarray(reference, dtype=float)
+        K = ref.shape[0] - 1
+        if law == "preview":
+            ext = np.vstack([ref, ref[-1:]]) if held else ref
+            K = ext.shape[0] - 2
+            return ext[1:K + 1] @ self.KQ.T - ext[2:K + 2] @ self.KS.T
+        if law == "extrapolation":
+            return ref[:K] @ self.KS.T + ref[1:K + 1] @ (self.KQ - 2 * self.KS).T
         raise InputError(f"law: expected 'preview' (15) or 'extrapolation' (17), found {law!r}")
 
 
@@ -656,6 +827,49 @@ def steady_state(tracker: Tracker, r_inf) -> tuple[np.ndarray, np.ndarray]:
     x_inf = np.linalg.solve(np.eye(p.n) - tracker.phi, p.B @ (tracker.M @ r_inf))
     u_inf = -tracker.Kx @ x_inf + tracker.M @ r_inf
     return x_inf, u_inf
+
+
+def steady_state_error(F, r_inf) -> np.ndarray:
+    """Steady-state tracking error (23) of the least-squares law for r > m, from F alone.
+
+    .. math::
+
+        e_\\infty = \\{ F (F^T F)^{-1} F^T - I \\} r_\\infty
+
+    computed with an explicit normal-equation solve (independent of the least-squares solve that gives M in
+    :func:`steady_state_inverse`). For r ≤ m with rank F = r it is zero up to round-off. ``F`` may be a
+    :class:`Tracker` (its F is used).
+
+    Raises
+    ------
+    SingularSteadyStateError
+        FᵀF is numerically singular (rank F < m): (23) does not exist.
+    """
+    F = np.asarray(F.F if isinstance(F, Tracker) else F, dtype=float)
+    r_inf = np.asarray(r_inf, dtype=float).reshape(F.shape[0])
+    G = F.T @ F
+    c = float(np.linalg.cond(G)) if G.size else float("inf")
+    if not np.isfinite(c) or c > tol.MAX_CONDITION ** 2:
+        raise SingularSteadyStateError(f"FᵀF of (23): expected invertible, found condition number {c:.3g}")
+    return F @ np.linalg.solve(G, F.T @ r_inf) - r_inf
+
+
+def settling_horizon(problem_or_regulator, *, decades: float = 40.0, floor: int = 50, cap: int = 2000) -> int:
+    """Number of steps K with :math:`\\rho(A - B K_x)^K \\approx e^{-\\text{decades}}`.
+
+    :math:`K = \\lceil \\text{decades} / (-\\ln\\rho) \\rceil`, clipped to ``[floor, cap]``. ``decades``
+    counts e-folds (a natural-log count): 40 gives :math:`e^{-40} \\approx 4\\cdot10^{-18}`, i.e. a transient
+    settled far below 1e-12 even with a moderate non-normal amplification. Takes a problem or its
+    :class:`Regulator` (then nothing is solved again); it needs only the regulator stage, so it works also
+    for the degenerate models on which :func:`design` raises.
+    """
+    import math
+
+    reg = problem_or_regulator if isinstance(problem_or_regulator, Regulator) else regulator(problem_or_regulator)
+    rho = reg.spectral_radius
+    if rho <= math.exp(-decades / floor):
+        return floor
+    return int(min(cap, max(floor, math.ceil(decades / -math.log(rho)))))
 
 
 @dataclass(frozen=True, eq=False)

@@ -122,3 +122,102 @@ def vectors(size: int, *, bound: float = 5.0):
     """A finite float vector of the given size with entries in [−bound, bound]."""
     return st.lists(st.floats(-bound, bound, allow_nan=False, allow_infinity=False),
                     min_size=size, max_size=size).map(np.array)
+
+
+# --------------------------------------------------------------------------- random campaign systems
+A_CLASSES = ("stable", "unstable", "marginal", "lightly_damped")
+
+
+def _rotation_blocks(rng: np.random.Generator, n: int, radius_of, *, jordan_at_one: bool = False):
+    """A real block-diagonal matrix of 2×2 rotations and 1×1 blocks with radii from ``radius_of``.
+
+    ``jordan_at_one`` puts a 2×2 Jordan block at 1 (an integrator chain) first. Returns the matrix and
+    the geometric multiplicities of its eigenvalues +1 and −1 *by construction* (1×1 blocks of modulus 1
+    and Jordan blocks; rotations by a random angle are simple).
+    """
+    from scipy.linalg import block_diag
+
+    blocks = []
+    mult = {1.0: 0, -1.0: 0}
+    k = 0
+    if jordan_at_one and n >= 2:
+        blocks.append(np.array([[1.0, rng.uniform(0.05, 1.0)], [0.0, 1.0]]))
+        mult[1.0] += 1
+        k = 2
+    while k < n:
+        if n - k >= 2 and rng.random() < 0.7:
+            th = rng.uniform(0.05, np.pi - 0.05)
+            rad = radius_of()
+            blocks.append(rad * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
+            k += 2
+        else:
+            lam = radius_of() * rng.choice([-1.0, 1.0])
+            if abs(lam) == 1.0:
+                mult[float(lam)] += 1
+            blocks.append(np.array([[lam]]))
+            k += 1
+    return block_diag(*blocks), mult
+
+
+def campaign_system(rng: np.random.Generator, *, case: str | None = None, a_class: str | None = None) -> dict:
+    """One system of the random campaign of issue 10, as raw matrices (not yet validated).
+
+    Classes: r = m, r > m, r < m; stable, unstable, marginal (eigenvalues on the unit circle: ±1,
+    rotations, integrator chains) and lightly damped A (|λ| ∈ [0.99, 0.9999]); R = 10^U(−12, 6) with
+    condition number up to 1e10; B scaled by 10^U(−4, 4); states rescaled to other units by a diagonal
+    S = diag(10^U(−3, 3)); Q1 = 0 in half the systems. The non-marginal classes are conjugated by a
+    random well-conditioned T (so the marginal ones keep their unit-circle eigenvalues up to T's
+    round-off). Returns a dict with the keyword arguments of TrackingProblem and the drawn labels,
+    among them ``unit_multiplicity``: the geometric multiplicity of the eigenvalues ±1 by construction.
+    """
+    case = rng.choice(CASES) if case is None else case
+    a_class = rng.choice(A_CLASSES) if a_class is None else a_class
+    if case == "square":
+        m = int(rng.integers(1, 4)); r = m
+    elif case == "over":
+        m = int(rng.integers(1, 3)); r = int(rng.integers(m + 1, m + 3))
+    else:
+        r = int(rng.integers(1, 3)); m = int(rng.integers(r + 1, r + 3))
+    n = int(rng.integers(max(2, r), max(2, r) + 4))
+    if a_class == "stable":
+        A0, mult = _rotation_blocks(rng, n, lambda: rng.uniform(0.0, 0.95))
+    elif a_class == "unstable":
+        first = [True]
+
+        def radius():  # the first block unstable, the others anywhere in [0.3, 1.6] off the unit circle
+            if first[0]:
+                first[0] = False
+                return rng.uniform(1.05, 2.0)
+            rad = rng.uniform(0.3, 1.6)
+            return rad if abs(rad - 1.0) > 0.02 else 1.1
+
+        A0, mult = _rotation_blocks(rng, n, radius)
+    elif a_class == "marginal":
+        A0, mult = _rotation_blocks(rng, n, lambda: 1.0 if rng.random() < 0.6 else rng.uniform(0.2, 0.9),
+                                    jordan_at_one=rng.random() < 0.4)
+    else:
+        A0, mult = _rotation_blocks(rng, n, lambda: rng.uniform(0.99, 0.9999))
+    T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
+    while np.linalg.cond(T) > 1e3:
+        T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
+    A = T @ A0 @ np.linalg.inv(T)
+    B = rng.standard_normal((n, m)) * 10.0 ** rng.uniform(-4, 4)
+    Cr = rng.standard_normal((r, n))
+    # R = 10^U(-12, 6) · U diag(10^U(-log cond, 0)) Uᵀ with cond up to 1e10
+    logc = rng.uniform(0, 10)
+    Ur, _ = np.linalg.qr(rng.standard_normal((m, m)))
+    d = 10.0 ** np.concatenate([[0.0], -logc * rng.random(m - 1)]) if m > 1 else np.ones(1)
+    R = 10.0 ** rng.uniform(-12, 6) * (Ur * d) @ Ur.T
+    R = 0.5 * (R + R.T)
+    L2 = rng.standard_normal((r, r))
+    Q2 = 10.0 ** rng.uniform(-2, 4) * (L2 @ L2.T / r + 0.1 * np.eye(r))
+    if rng.random() < 0.5:
+        Q1 = np.zeros((n, n))
+    else:
+        L1 = rng.standard_normal((n, int(rng.integers(1, n + 1))))
+        Q1 = 10.0 ** rng.uniform(-3, 2) * (L1 @ L1.T)
+    # states in other units: x' = S x
+    S = np.diag(10.0 ** rng.uniform(-3, 3, n))
+    Si = np.diag(1.0 / np.diag(S))
+    return dict(A=S @ A @ Si, B=S @ B, Cr=Cr @ Si, Q1=Si @ Q1 @ Si, Q2=Q2, R=R,
+                labels=dict(case=case, a_class=a_class, n=n, m=m, r=r, unit_multiplicity=mult))
