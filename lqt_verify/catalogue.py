@@ -35,13 +35,12 @@ A small public helper, :func:`invariant_zeros`, computes the finite invariant ze
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import scipy.linalg as sla
 
 from . import tolerances as tol
-from .design import solve_dare, state_feedback_gain
+from .design import settling_horizon
 from .errors import ShapeError
 from .estimation import estimator_from_poles, kalman_estimator
 from .problem import TrackingProblem
@@ -91,23 +90,6 @@ def invariant_zeros(A, B, C) -> np.ndarray:
     alpha, beta = sla.eig(M, N, right=False, homogeneous_eigvals=True)
     finite = np.abs(beta) > tol.RANK_RTOL * np.abs(alpha)
     return alpha[finite] / beta[finite]
-
-
-def settling_horizon(problem: TrackingProblem, *, decades: float = 40.0, floor: int = 50, cap: int = 2000) -> int:
-    """Number of steps K with :math:`\\rho(A - B K_x)^K \\approx e^{-\\text{decades}}`.
-
-    :math:`K = \\lceil \\text{decades} / (-\\ln\\rho) \\rceil`, clipped to ``[floor, cap]``. ``decades``
-    counts e-folds (a natural-log count): 40 gives :math:`e^{-40} \\approx 4\\cdot10^{-18}`, i.e. a transient
-    settled far below 1e-12 even with a moderate non-normal amplification. Uses the certified DARE
-    solution (:func:`~lqt_verify.design.solve_dare`), so it works also for the degenerate variants
-    on which :func:`~lqt_verify.design.design` raises.
-    """
-    P = solve_dare(problem.A, problem.B, problem.Q, problem.R)
-    Kx = state_feedback_gain(problem.A, problem.B, problem.R, P)
-    rho = float(np.max(np.abs(np.linalg.eigvals(problem.A - problem.B @ Kx))))
-    if rho <= math.exp(-decades / floor):
-        return floor
-    return int(min(cap, max(floor, math.ceil(decades / -math.log(rho)))))
 
 
 def _refs(K: int, dt: float, *, amplitude, slope, period: float, hold: float, start: float | None = None) -> dict:
