@@ -162,3 +162,9 @@ VALUE_ITERATION_STOP = 1e-13
 FH_CONVERGED_RTOL = 1e-14
 #: finite_horizon(method="auto") vs method="exact" and vs an independent sparse KKT solve of (3) (issue 11)
 FH_AGREEMENT_RTOL = 1e-12
+#: on arbitrary problems the two evaluations of (7) differ by their own rounding, amplified by the problem: an
+#: ill-conditioned G = R + BᵀPB gives the gains ≈ cond(G)·eps (K_k of the exact recursion jitters step to step by
+#: that much after P_k has converged), a slow or non-normal closed loop accumulates the rounding of the states
+#: (measured by how far the exact recursion itself is from the independent KKT solve, d_KKT). "auto" vs "exact" is
+#: then held to max(FH_AGREEMENT_RTOL, FH_ROUNDING_FACTOR·max(cond(G)·EPS, d_KKT))
+FH_ROUNDING_FACTOR = 10.0

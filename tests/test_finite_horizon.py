@@ -288,8 +288,10 @@ def test_unknown_method_is_an_input_error():
 @pytest.mark.parametrize("case", CASES)
 def test_auto_equals_exact_on_random_problems(case):
     """Random problems (stable and unstable A, r = m, r > m, r < m), N = 300: method="auto" equals
-    method="exact" to FH_AGREEMENT_RTOL, and is no farther from the independent KKT solve than the exact
-    recursion is (the fast evaluation adds nothing to the recursion's own rounding)."""
+    method="exact" to FH_AGREEMENT_RTOL, or, where the problem amplifies rounding, to FH_ROUNDING_FACTOR times
+    its rounding scale (cond(G)·eps of the gains; the exact recursion's own distance from the independent KKT
+    solve), and is no farther from the KKT solve than the exact recursion is plus that bound (the fast
+    evaluation adds nothing beyond the recursion's own rounding)."""
 
     @given(tracking_problems(case, max_n=5), st.integers(0, 2**31 - 1))
     def run(p, seed):
@@ -300,11 +302,14 @@ def test_auto_equals_exact_on_random_problems(case):
         fast = finite_horizon(p, ref, x0)
         exact = finite_horizon(p, ref, x0, method="exact")
         d = max(tol.rel_diff(getattr(fast, f), getattr(exact, f)) for f in FIELDS)
-        assert d <= tol.FH_AGREEMENT_RTOL, (fast.note, d)
+        x, u, _ = kkt_solution(p, ref, x0)
+        cond_G = np.linalg.cond(p.R + p.B.T @ exact.P[0] @ p.B)
+        d_kkt = max(tol.rel_diff(exact.u, u), tol.rel_diff(exact.x, x))
+        bound = max(tol.FH_AGREEMENT_RTOL, tol.FH_ROUNDING_FACTOR * max(cond_G * tol.EPS, d_kkt))
+        assert d <= bound, (fast.note, d, cond_G, d_kkt)
         if fast.converged_index is not None:
             assert fast.convergence_measure <= tol.FH_CONVERGED_RTOL
-        x, u, _ = kkt_solution(p, ref, x0)
-        assert tol.rel_diff(fast.u, u) <= tol.rel_diff(exact.u, u) + tol.FH_AGREEMENT_RTOL
-        assert tol.rel_diff(fast.x, x) <= tol.rel_diff(exact.x, x) + tol.FH_AGREEMENT_RTOL
+        assert tol.rel_diff(fast.u, u) <= tol.rel_diff(exact.u, u) + bound
+        assert tol.rel_diff(fast.x, x) <= tol.rel_diff(exact.x, x) + bound
 
     run()
