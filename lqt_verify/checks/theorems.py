@@ -261,17 +261,21 @@ def _thm2_paper_pinv(variant, res, d):
     res.measure("predicted ‖e∞‖/‖r∞‖ = ‖(F pinv(F) − I) r∞‖/‖r∞‖", float(np.linalg.norm(e_pred)) / sc, relation="info",
                 note="(22) with M = pinv F: F pinv F is the projector onto range F")
     ref = constant(K + 1, r_inf)
-    agree, errs = [], []
+    agree, zero, errs = [], [], []
     for law in LAWS:
         traj = simulate(p, tr, ref, variant.x0, law=law)
         errs.append(traj.e[-1])
-        res.measure(f"[{law}] ‖e_K‖/‖r∞‖ at K = {K} (pinv law)", float(np.linalg.norm(traj.e[-1])) / sc,
-                    tol.STEADY_STATE_RTOL, note="Theorem 2: zero for r ≤ m")
+        zero.append(res.measure(f"[{law}] ‖e_K‖/‖r∞‖ at K = {K} (pinv law)", float(np.linalg.norm(traj.e[-1])) / sc,
+                                tol.STEADY_STATE_RTOL, note="Theorem 2: zero for r ≤ m"))
         agree.append(res.measure(f"[{law}] ‖e_K − (F pinv(F) − I) r∞‖/‖r∞‖ (simulation vs prediction)",
                                  float(np.linalg.norm(traj.e[-1] - e_pred)) / sc, tol.STEADY_STATE_RTOL))
     if not all(m.passed for m in agree):
         res.verdict = ERROR
         res.reason = "the simulated error of the pinv law disagrees with (F pinv(F) − I) r∞: our analysis is wrong"
+        return res
+    if all(m.passed for m in zero):  # cannot happen with r∞ outside range F and the prediction met
+        res.verdict = ERROR
+        res.reason = "the pinv law tracks r∞ although r∞ is outside range F: the range test and the simulation disagree"
         return res
     res.verdict = REFUTED
     res.reason = (f"r = {p.r} < m = {p.m}: the paper's case 3 prescribes M = pinv(F) and that law exists, but F has "
