@@ -115,7 +115,7 @@ def as_weight(name: str, value, size: int, *, definite: bool) -> np.ndarray:
     if asym > tol.WEIGHT_SYMMETRY_RTOL * max(norm1, np.finfo(float).tiny):
         raise NotSymmetricError(f"{name}: expected a symmetric matrix, found ‖{name} − {name}ᵀ‖₁/‖{name}‖₁ = "
                                 f"{asym / norm1:.3g} > {tol.WEIGHT_SYMMETRY_RTOL:.3g}")
-    arr = 0.5 * (arr + arr.T)
+    arr = 0.5 * arr + 0.5 * arr.T  # = 0.5(M + Mᵀ) exactly (halving is exact), without overflow near 1e308
     eig = np.linalg.eigvalsh(arr)
     lo = float(eig[0])
     top = max(float(np.max(np.abs(eig))), np.finfo(float).tiny)

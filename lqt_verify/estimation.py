@@ -102,8 +102,13 @@ class Estimator:
         return (np.eye(self.n) - self.L @ self.C) @ A
 
     def spectral_radius(self, A) -> float:
-        """:math:`\\rho((I - L_o C) A)`."""
-        return float(np.max(np.abs(np.linalg.eigvals(self.error_matrix(A)))))
+        """:math:`\\rho((I - L_o C) A)`; a failed eigenvalue computation is a NumericalError."""
+        E = self.error_matrix(A)
+        try:
+            return float(np.max(np.abs(np.linalg.eigvals(E))))
+        except np.linalg.LinAlgError as exc:
+            raise NumericalError(f"(I − L_o C)A: the eigenvalues did not converge (condition {np.linalg.cond(E):.3g}): "
+                                 f"{exc}") from None
 
 
 def check_stable(estimator: Estimator, A) -> float:

@@ -158,6 +158,15 @@ def _check_estimator(problem, plant, estimator) -> np.ndarray:
     return plant.C
 
 
+def _noise(rng, name: str, cov: np.ndarray, size: int) -> np.ndarray:
+    """Seeded Gaussian samples N(0, cov); a failed factorization of the covariance is a NumericalError."""
+    try:
+        return rng.multivariate_normal(np.zeros(cov.shape[0]), cov, size=size)  # default SVD: same samples as before
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise NumericalError(f"{name}: the noise covariance could not be factorized (condition "
+                             f"{np.linalg.cond(cov):.3g}): {exc}") from None
+
+
 def _check_finite(K: int, **signals) -> None:
     """Raise :class:`SimulationDivergedError` naming the first signal and step that is NaN/inf."""
     for name, arr in signals.items():
@@ -222,7 +231,7 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
         The simulated x, u or x̂ overflowed to NaN/inf (e.g. a ``plant`` the law does not stabilize):
         never an all-NaN trajectory returned silently.
     """
-    if law not in LAWS:
+    if not isinstance(law, str) or law not in LAWS:
         raise InputError(f"law: expected one of {LAWS} ((15) or (17)), found {law!r}")
     _check_problem(problem, tracker)
     plant = _check_plant(problem, plant)
@@ -234,19 +243,15 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
     if x0.shape != (problem.n,):
         raise ShapeError(f"x0: expected shape ({problem.n},), found {x0.shape}")
     held = 1 if (law == "preview" and K >= 1) else 0
-    ext = np.vstack([ref, ref[-1:]])  # r_{K+1} := r_K
     A, B = problem.A, problem.B  # the model: the estimator's prediction
     Ap, Bp = plant.A, plant.B  # the plant: the state's propagation
     n, m = problem.n, problem.m
     x = np.empty((K + 1, n))
     u = np.empty((K, m))
     x[0] = x0
-    Kx, KQ, KS = tracker.Kx, tracker.KQ, tracker.KS
-    # feedforward part of the law, precomputed for all k (vectorized)
-    if law == "preview":
-        ff = ext[1:K + 1] @ KQ.T - ext[2:K + 2] @ KS.T
-    else:
-        ff = ref[:K] @ KS.T + ref[1:K + 1] @ (KQ - 2 * KS).T
+    Kx = tracker.Kx
+    # feedforward part of the law for all k (vectorized; r_{K+1} := r_K held): the one definition, in design
+    ff = tracker.feedforward(ref, law=law, held=True)
     xhat = y = None
     with np.errstate(over="ignore", invalid="ignore"):
         if estimator is None:
@@ -260,8 +265,8 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
             rng = np.random.default_rng(seed)
             use_w = noise and estimator.W is not None
             use_v = noise and estimator.V is not None
-            w = rng.multivariate_normal(np.zeros(n), estimator.W, size=K) if use_w else np.zeros((K, n))
-            vn = rng.multivariate_normal(np.zeros(p), estimator.V, size=K + 1) if use_v else np.zeros((K + 1, p))
+            w = _noise(rng, "W", estimator.W, K) if use_w else np.zeros((K, n))
+            vn = _noise(rng, "V", estimator.V, K + 1) if use_v else np.zeros((K + 1, p))
             xhat = np.empty((K + 1, n))
             y = np.empty((K + 1, p))
             xbar = np.zeros(n) if xhat0 is None else v.as_array("xhat0", xhat0, ndim=1)
@@ -276,6 +281,7 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
                 x[k + 1] = Ap @ x[k] + Bp @ u[k] + w[k]
                 xbar = A @ xhat[k] + B @ u[k]
         y_r = x @ plant.Cr.T
-    _check_finite(K, x=x, u=u, xhat=xhat)
-    return Trajectory(x=x, u=u, y_r=y_r, e=y_r - ref, reference=ref, law=law, dt=problem.dt,
+        e = y_r - ref
+    _check_finite(K, x=x, u=u, xhat=xhat, y=y, y_r=y_r, e=e)
+    return Trajectory(x=x, u=u, y_r=y_r, e=e, reference=ref, law=law, dt=problem.dt,
                       held_samples=held, xhat=xhat, y=y, plant_mismatch=plant is not problem)

@@ -368,3 +368,96 @@ def test_cli_bad_input_subprocess_has_no_traceback(tmp_path, case):
     proc = subprocess.run(cmd + ["check", "--model", str(path)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+# ------------------------------------------------------------------------------------- fuzzed malformed input
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_scalars = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64), st.integers(-3, 3),
+                     st.complex_numbers(allow_nan=True, allow_infinity=True), st.booleans(), st.none(),
+                     st.text(max_size=2), st.just(1e308))
+
+
+@st.composite
+def _garbage(draw):
+    """Values an input may be given by mistake: scalars of every type, ragged or nested lists, arrays of
+    random shape and dtype (float, complex, object, bool, str)."""
+    kind = draw(st.integers(0, 4))
+    if kind == 0:
+        return draw(_scalars)
+    if kind == 1:
+        return draw(st.lists(_scalars, max_size=4))
+    if kind == 2:
+        return draw(st.lists(st.lists(st.floats(-2, 2), min_size=0, max_size=3), max_size=3))
+    shape = tuple(draw(st.lists(st.integers(0, 3), min_size=0, max_size=3)))
+    dtype = draw(st.sampled_from([float, complex, object, bool, "U2"]))
+    base = np.asarray(draw(st.lists(st.floats(-2, 2), min_size=int(np.prod(shape)), max_size=int(np.prod(shape)))))
+    arr = base.reshape(shape) if base.size else np.zeros(shape)
+    if kind == 4 and arr.size:
+        arr = arr.copy()
+        arr.flat[0] = draw(st.sampled_from([np.nan, np.inf, -np.inf]))
+    return arr.astype(dtype)
+
+
+def _typed_or_fine(fn, *args, **kwargs):
+    """Call ``fn``: it either returns (finite arrays) or raises one of the package's typed errors."""
+    try:
+        out = fn(*args, **kwargs)
+    except E.LQTError:
+        return None
+    for name in ("x", "u", "y_r", "e"):
+        if hasattr(out, name):
+            assert np.all(np.isfinite(getattr(out, name))), name
+    if isinstance(out, np.ndarray) and out.dtype.kind == "f":
+        assert np.all(np.isfinite(out))
+    return out
+
+
+@settings(max_examples=150)
+@given(st.data())
+def test_fuzzed_references_raise_only_typed_errors(data):
+    g = _garbage()
+    fn = data.draw(st.sampled_from(["step", "ramp", "ramp_then_hold", "sinusoid", "constant", "as_reference"]))
+    n = data.draw(st.one_of(st.integers(-1, 6), g))
+    if fn == "as_reference":
+        _typed_or_fine(as_reference, data.draw(g), data.draw(st.integers(1, 2)))
+    elif fn == "constant":
+        _typed_or_fine(constant, n, data.draw(g), r=data.draw(st.one_of(st.none(), st.integers(0, 2), g)))
+    elif fn == "step":
+        _typed_or_fine(step, n, data.draw(g), start=data.draw(g), initial=data.draw(g))
+    elif fn == "ramp":
+        _typed_or_fine(ramp, n, data.draw(g), offset=data.draw(g), start=data.draw(g))
+    elif fn == "ramp_then_hold":
+        _typed_or_fine(ramp_then_hold, n, data.draw(g), hold=data.draw(g), start=data.draw(g))
+    else:
+        _typed_or_fine(sinusoid, n, data.draw(g), period=data.draw(g), phase=data.draw(g))
+
+
+@settings(max_examples=150)
+@given(st.data())
+def test_fuzzed_simulate_and_estimators_raise_only_typed_errors(data):
+    """Every argument of simulate / Estimator / estimator_from_gain replaced by a malformed value, one at a time."""
+    g = _garbage()
+    good = dict(reference=_ref(), x0=np.zeros(2), law="preview", seed=0, xhat0=None, estimator=None)
+    target = data.draw(st.sampled_from(["simulate", "Estimator", "gain", "kalman", "problem"]))
+    if target == "simulate":
+        key = data.draw(st.sampled_from(sorted(good)))
+        kw = dict(good)
+        kw[key] = data.draw(g)
+        if key == "xhat0":
+            kw["estimator"] = _est()
+        _typed_or_fine(_sim, **kw)
+    elif target == "Estimator":
+        parts = dict(C=[[1.0, 0.0]], L=[[0.5], [1.0]], W=None, V=None)
+        parts[data.draw(st.sampled_from(sorted(parts)))] = data.draw(g)
+        est = _typed_or_fine(Estimator, **parts)
+        if est is not None:
+            _typed_or_fine(_sim, estimator=est)
+    elif target == "gain":
+        _typed_or_fine(estimator_from_gain, _p(), data.draw(g), W=data.draw(st.one_of(st.none(), g)))
+    elif target == "kalman":
+        _typed_or_fine(kalman_estimator, _p(), data.draw(g), data.draw(g))
+    else:
+        key = data.draw(st.sampled_from(["A", "B", "Cr", "C", "Q1", "Q2", "R", "dt", "state_labels"]))
+        _typed_or_fine(TrackingProblem, **_with(**{key: data.draw(g)}))
