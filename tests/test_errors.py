@@ -135,11 +135,12 @@ def test_numerical_errors_are_runtime_errors():
         solve_dare(np.diag([1.0, 0.5]), [[1.0], [1.0]], np.diag([0.0, 1.0]), np.eye(1))
     assert isinstance(info.value, RuntimeError) and not isinstance(info.value, ValueError)
     for cls in (E.DAREError, E.NotStabilizingError, E.SingularSteadyStateError, E.RankDeficientFError,
-                E.SolverError):
+                E.SolverError, E.SimulationDivergedError):
         assert issubclass(cls, E.NumericalError) and issubclass(cls, RuntimeError)
         assert not issubclass(cls, ValueError)
     for cls in (E.ShapeError, E.NotFiniteError, E.NotSymmetricError, E.NotDefiniteError, E.RankError,
-                E.NotStabilizableError, E.NotDetectableError, E.UnitCircleUnobservableError, E.ModelFileError):
+                E.NotStabilizableError, E.NotDetectableError, E.UnitCircleUnobservableError, E.ModelFileError,
+                E.NotRealError, E.ProblemMismatchError, E.UnstableEstimatorError):
         assert issubclass(cls, E.InputError) and issubclass(cls, ValueError) and issubclass(cls, E.LQTError)
     err = E.SolverError("failed", backend="clarabel", status="MaxIter")
     assert (err.backend, err.status) == ("clarabel", "MaxIter")
