@@ -298,7 +298,9 @@ class TrackingProblem:
         r = Cr.shape[0]
         if r > n:
             raise ShapeError(f"Cr: expected at most n = {n} rows (tracked outputs), found {r}")
-        v.full_row_rank("Cr", Cr)
+        # full row rank does not depend on the state units (a column scaling): test the column-equilibrated C_r
+        cn = np.linalg.norm(Cr, axis=0)
+        v.full_row_rank("Cr", Cr / np.where(cn > 0, cn, 1.0)[None, :])
         Q1 = v.as_weight("Q1", self.Q1, n, definite=False)
         Q2 = v.as_weight("Q2", self.Q2, r, definite=False)
         R = v.as_weight("R", self.R, m, definite=True)
@@ -306,8 +308,11 @@ class TrackingProblem:
         dt = None if self.dt is None else v.positive_scalar("dt", self.dt)
 
         # derived objects of (4), (5) and the reference state map; solve instead of inv
-        Cr_pinv = np.linalg.solve(Cr @ Cr.T, Cr).T  # Cr^T (Cr Cr^T)^{-1}
-        Cbar = np.eye(n) - Cr_pinv @ Cr  # (4)
+        # Cr^T (Cr Cr^T)^{-1} from the QR factorization Cr^T = U T (cond T = cond Cr, not its square):
+        # Cr_pinv = U T^{-T}, and the projector (4) is I − U Uᵀ
+        U, T = np.linalg.qr(Cr.T)
+        Cr_pinv = U @ np.linalg.solve(T.T, np.eye(r))
+        Cbar = np.eye(n) - U @ U.T  # (4)
         Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
         Q = 0.5 * (Q + Q.T)
 

@@ -1,0 +1,138 @@
+"""Units and weight scale do not change the design (issue 10, item 1).
+
+A change of state units x' = S x (S diagonal) maps the problem to A' = S A S⁻¹, B' = S B, C_r' = C_r S⁻¹ and,
+when C̄ of (4) commutes with S (C_r selects states), Q1' = S⁻¹ Q1 S⁻¹; a scaling of the cost by c > 0 maps
+(Q1, Q2, R) to c·(Q1, Q2, R). The optimal controller is the same: K_x' = K_x S⁻¹ and K_Q' = K_Q, K_S' = K_S
+(reference and input units unchanged), P' = c·S⁻¹ P S⁻¹. With a generic C_r the projection C̄ depends on
+the metric, so there the property is tested with Q1 = 0.
+
+The property: ``design`` either succeeds on both problems with K_x'·S = K_x (to a tolerance scaled by the
+conditioning of the DARE and of the gain solve, printed on failure) or raises the same error class on both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lqt_verify import TrackingProblem, design
+from lqt_verify import tolerances as tol
+from lqt_verify.errors import LQTError
+
+from strategies import tracking_problems
+
+#: relative agreement of the two designs per unit of conditioning: the gains of both are computed to
+#: ~eps·κ, κ = cond[R^½; P^½B]·(1 + ‖L⁻¹‖) (gain solve × forward error of P through the Stein operator);
+#: 1e-12 = ~5000 eps per unit of κ
+INVARIANCE_RTOL = 1e-12
+
+
+def _scaled(p: TrackingProblem, s: np.ndarray, c: float, *, selection: bool) -> TrackingProblem:
+    S, Si = np.diag(s), np.diag(1.0 / s)
+    Q1 = Si @ p.Q1 @ Si if selection else np.zeros_like(p.Q1)
+    return TrackingProblem(A=S @ p.A @ Si, B=S @ p.B, Cr=p.Cr @ Si, Q1=c * Q1, Q2=c * p.Q2, R=c * p.R)
+
+
+def _outcome(p):
+    try:
+        return design(p), None
+    except LQTError as exc:
+        return None, exc
+
+
+def _kappa(t) -> float:
+    c = t.certificates
+    return float(c.cond_gain * (1.0 + c.dare_stein_condition))
+
+
+def _user_solve_condition(t) -> float:
+    p = t.problem
+    return float(max(1.0, t.certificates.cond_F) * t.certificates.cond_I_minus_phi * np.linalg.cond(p.Cr @ p.Cr.T))
+
+
+@st.composite
+def scaled_pairs(draw):
+    p = draw(tracking_problems())
+    selection = draw(st.booleans())
+    n = p.n
+    if selection:  # C_r selects r of the states: C̄ is diagonal and commutes with S, so Q1 can stay
+        rows = draw(st.permutations(list(range(n))))[:p.r]
+        Cr = np.eye(n)[sorted(rows)]
+        p = p.replace(Cr=Cr)
+    else:
+        p = p.replace(Q1=np.zeros((n, n)))
+    logs = draw(st.lists(st.floats(-6, 6), min_size=n, max_size=n))
+    logc = draw(st.floats(-20, 20))
+    return p, 10.0 ** np.array(logs), 10.0 ** logc, selection
+
+
+@settings(max_examples=60)
+@given(scaled_pairs())
+def test_design_invariant_under_state_units_and_cost_scale(pair):
+    p, s, c, selection = pair
+    q = _scaled(p, s, c, selection=selection)
+    t, err = _outcome(p)
+    t2, err2 = _outcome(q)
+    assert (err is None) == (err2 is None), f"one design failed: {err!r} vs {err2!r} (S = {s}, c = {c:g})"
+    if err is not None:
+        assert type(err) is type(err2)
+        return
+    kappa = max(_kappa(t), _kappa(t2))
+    bound = INVARIANCE_RTOL * kappa
+    dK = tol.rel_diff(t2.Kx * s[None, :], t.Kx)  # Kx' S = Kx
+    dKS = tol.rel_diff(t2.KS, t.KS)
+    dP = tol.rel_diff(t2.P * (s[:, None] * s[None, :]) / c, t.P)  # S P' S / c = P
+    assert dK <= bound, f"‖Kx'S − Kx‖/‖Kx‖ = {dK:.3g} > {bound:.3g} (κ = {kappa:.3g}, S = {s}, c = {c:g})"
+    # K_S = K_Q − M goes through solves with I − φ and C_r C_rᵀ in the user's coordinates, whose condition
+    # numbers do depend on the units (the equilibrated ones do not): they enter its tolerance
+    kS = max(_user_solve_condition(t), _user_solve_condition(t2))
+    assert dKS <= bound * kS, f"K_S: {dKS:.3g} > {bound:.3g}·{kS:.3g}"
+    assert dP <= bound, f"P: {dP:.3g} > {bound:.3g}"
+
+
+# ------------------------------------------------------------------------ the issue's two examples
+def _readme_double_integrator(**kw):
+    base = dict(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]], Q1=[0, 1], Q2=[10], R=[0.1])
+    base.update(kw)
+    return TrackingProblem(**base)
+
+
+def test_issue10_micrometres_design_and_gain_transform():
+    """Position in micrometres (S = diag(1e6, 1)) raised NotStabilizableError naming −1; now Kx'S = Kx.
+
+    (Q1 = diag(0, 1) weights ȳ = C̄x = (0, x₂): C̄ = diag(0, 1) commutes with S and S⁻¹Q1S⁻¹ = Q1.)
+    """
+    A, B, Cr = np.array([[1, 0.1], [0, 1]]), np.array([[0.005], [0.1]]), np.array([[1.0, 0.0]])
+    t = design(_readme_double_integrator())
+    s = np.array([1e6, 1.0])
+    S, Si = np.diag(s), np.diag(1 / s)
+    t2 = design(_readme_double_integrator(A=S @ A @ Si, B=S @ B, Cr=Cr @ Si))
+    d = tol.rel_diff(t2.Kx @ S, t.Kx)
+    bound = INVARIANCE_RTOL * max(_kappa(t), _kappa(t2))
+    print(f"micrometres: ‖Kx'S − Kx‖/‖Kx‖ = {d:.3g} (bound {bound:.3g})")
+    assert d <= bound
+    assert tol.rel_diff(t2.KS, t.KS) <= bound
+
+
+def test_issue10_weights_times_1e_minus_20_same_controller():
+    """Every weight × 1e-20 raised UnitCircleUnobservableError; the controller is the same."""
+    t = design(_readme_double_integrator())
+    t2 = design(_readme_double_integrator(Q1=[0, 1e-20], Q2=[10e-20], R=[0.1e-20]))
+    d = tol.rel_diff(t2.Kx, t.Kx)
+    bound = INVARIANCE_RTOL * max(_kappa(t), _kappa(t2))
+    print(f"weights × 1e-20: ‖ΔKx‖/‖Kx‖ = {d:.3g} (bound {bound:.3g}); P ratio "
+          f"{np.linalg.norm(t2.P) / np.linalg.norm(t.P):.6g}")
+    assert d <= bound
+    assert tol.rel_diff(t2.P, 1e-20 * t.P) <= bound
+
+
+@pytest.mark.parametrize("scale", [1e-20, 1e20])
+def test_structure_tests_invariant_under_weight_scale_on_a_marginal_plant(scale):
+    """The unit-circle test of (Q^½, A) on a plant with modes on the circle: a weight scale changes nothing."""
+    A = np.array([[1.0, 1.0], [0.0, 1.0]])  # a double integrator, Jordan block at 1
+    p = TrackingProblem(A=A, B=[[0.5], [1.0]], Cr=[[1.0, 0.0]], Q1=[0.0, 0.0], Q2=[scale], R=[scale])
+    t = design(p)
+    t0 = design(p.replace(Q2=[1.0], R=[1.0]))
+    assert tol.rel_diff(t.Kx, t0.Kx) <= INVARIANCE_RTOL * max(_kappa(t), _kappa(t0))
