@@ -21,6 +21,12 @@ __all__ = ["FiniteHorizonSolution", "finite_horizon", "METHODS"]
 METHODS = ("auto", "exact")
 
 _G_NAME = "G_k = R + BᵀP_{k+1}B"
+#: the Newton certificate is tried once the step ‖P_k − P_{k+1}‖ (the DARE residual of P_{k+1}) is below this
+#: multiple of FH_CONVERGED_RTOL·‖P_k‖ (a cheap trigger, not an acceptance test: acceptance is the certificate)
+_PRETEST_FACTOR = 100.0
+#: steps between the first failed certificate and the next try; doubled after every failed try, so at most
+#: about log2(N) certificates are computed
+_FIRST_RETRY_GAP = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,7 +172,7 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
     measure = None
     measured_at = None
     next_cert = -1  # k at which the next Newton certificate may be tried (after the cheap pre-test)
-    gap = 8
+    gap = _FIRST_RETRY_GAP
     nQ = float(np.linalg.norm(Q))
     k = N - 1
     while k >= 0:
@@ -187,7 +193,7 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
             # test before the Newton certificate
             nP = float(np.linalg.norm(P[k]))
             if (k <= next_cert or next_cert < 0) and np.isfinite(nP) \
-                    and np.linalg.norm(P[k] - Pk1) <= 100 * tol.FH_CONVERGED_RTOL * max(nP, nQ):
+                    and np.linalg.norm(P[k] - Pk1) <= _PRETEST_FACTOR * tol.FH_CONVERGED_RTOL * max(nP, nQ):
                 measure = _newton_correction(A, B, Q, R, P[k])
                 measured_at = k
                 if measure <= tol.FH_CONVERGED_RTOL:
