@@ -319,7 +319,8 @@ class TrackingProblem:
         # Structure tests of Section II/III on the balanced system (unit- and weight-invariant, see
         # system_balance): PBH at the eigenvalues of A, plus the staircase for defective modes PBH can miss.
         Fq = cost_output_factor(Cr, Cbar, Q1, Q2)
-        d = system_balance(A, inputs=(B,), outputs=[Cr, *Fq] + ([] if C is None else [C]))
+        # balance with the weight-free matrices only (B, C_r, C): a scaling of the cost then changes nothing
+        d = system_balance(A, inputs=(B,), outputs=[Cr] + ([] if C is None else [C]))
         outside = lambda lam: abs(lam) >= 1 - tol.UNIT_CIRCLE_ATOL  # noqa: E731
         on_circle = lambda lam: abs(abs(lam) - 1) <= tol.UNIT_CIRCLE_ATOL  # noqa: E731
         bad = _merge_modes([lam for lam, _ in pbh_uncontrollable_modes(A, B, state_scale=d)],

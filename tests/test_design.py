@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 from hypothesis import assume, given
@@ -204,3 +206,103 @@ def test_steady_state_inverse_scale_argument():
     steady_state_inverse(F, case="square")  # no information to decide: accepted
     with pytest.raises(RankDeficientFError, match="invariant zero"):
         steady_state_inverse(F, case="square", scale=1.0)
+
+
+# ------------------------------------------------------------------- issue 10: the DARE and the gain solve
+def _scalar_dare_root(a, b, q, r):
+    """Positive root of the scalar DARE p = q + a²p − a²b²p²/(r + b²p), i.e. b²p² − (q b² + r(a² − 1))p − q r = 0
+    (multiply by r + b²p and collect); derived here, independent of every solver."""
+    B2 = b * b
+    lin = q * B2 + r * (a * a - 1.0)
+    return (lin + np.sqrt(lin * lin + 4.0 * B2 * q * r)) / (2.0 * B2)
+
+
+def test_issue10_expensive_control_unstable_plant_designs_after_refinement():
+    """A = 2, B = 1, C_r = 1, Q1 = 0, Q2 = 1, R = 1e8 raised DAREError (scipy's residual 2.8e-9 > 1e-9)."""
+    p = TrackingProblem(A=[[2.0]], B=[[1.0]], Cr=[[1.0]], Q1=[0.0], Q2=[1.0], R=[1e8])
+    t = design(p)
+    c = t.certificates
+    exact = _scalar_dare_root(2.0, 1.0, 1.0, 1e8)
+    rel = abs(t.P[0, 0] - exact) / exact
+    print(f"solver {c.dare_solver}, {c.dare_refinement_steps} Newton step(s): residual {c.dare_residual_unrefined:.3g}"
+          f" -> {c.dare_residual:.3g} (tolerance {c.dare_residual_tol:.3g}); |P − p*|/p* = {rel:.3g}")
+    assert c.dare_solver == "scipy" and c.dare_refinement_steps >= 1
+    assert c.dare_residual_unrefined > c.dare_residual_tol >= c.dare_residual
+    # p* ≈ 3e8 from the root formula (its two terms have the same sign: no cancellation)
+    assert rel <= 1e-12
+    assert abs(t.Kx[0, 0] - 2.0 * exact / (1e8 + exact)) <= 1e-12  # Kx = a b p/(r + b²p)
+    assert np.isfinite(c.dare_cross_check) and c.dare_cross_check <= c.dare_cross_check_tol
+
+
+def test_issue10_duplicated_inputs_tiny_R_no_numpy_error():
+    """A = 0.5, B = [1, 1], Q2 = 1e4, R = 1e-14·I gave numpy's LinAlgError from the gain solve.
+
+    G = R + BᵀPB is singular in floating point (cond 2e18); the stacked square-root solve keeps the digits.
+    By symmetry of the two inputs Kx = [k/2, k/2] with k the scalar gain of u = u1 + u2 with the effective
+    weight r/2 (min of r(u1² + u2²) given u1 + u2 = u), from the scalar root.
+    """
+    p = TrackingProblem(A=[[0.5]], B=[[1.0, 1.0]], Cr=[[1.0]], Q1=[0.0], Q2=[1e4], R=1e-14 * np.eye(2))
+    t = design(p)
+    pstar = _scalar_dare_root(0.5, 1.0, 1e4, 0.5e-14)
+    k = 0.5 * pstar / (0.5e-14 + pstar)
+    err = np.max(np.abs(t.Kx.ravel() - k / 2)) / (k / 2)
+    bound = 10 * tol.EPS * t.certificates.cond_gain
+    print(f"cond[R^½; P^½B] = {t.certificates.cond_gain:.3g}; max|Kx − k/2|/(k/2) = {err:.3g} (bound {bound:.3g})")
+    assert abs(t.P[0, 0] - pstar) <= 1e-12 * pstar
+    assert err <= bound
+    assert np.all(np.isfinite(t.KS)) and t.certificates.spectral_radius < 1
+
+
+def test_gain_solve_singular_is_a_typed_error():
+    """A gain matrix singular even in square-root form is a DAREError naming it, never numpy's LinAlgError."""
+    from lqt_verify.design import state_feedback_gain
+
+    with pytest.raises(DAREError, match=r"R \+ BᵀPB.*singular to working precision"):
+        state_feedback_gain(np.eye(1), np.array([[1.0, 1.0]]), 1e-40 * np.eye(2), np.array([[1.0]]))
+    with pytest.raises(DAREError, match="R is not positive definite"):
+        state_feedback_gain(np.eye(1), np.array([[1.0]]), np.array([[-1.0]]), np.array([[1.0]]))
+
+
+def test_dare_falls_back_to_slycot_when_scipy_fails(monkeypatch):
+    """When scipy's solver raises, SLICOT SB02OD's P is used, refined and certified; the certificates say so."""
+    dmod = importlib.import_module("lqt_verify.design")  # lqt_verify.design is also the function
+
+    def broken(*args):
+        raise np.linalg.LinAlgError("simulated QZ reordering failure")
+
+    p = TrackingProblem(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]], Q1=[0, 1], Q2=[10], R=[0.1])
+    ref = design(p)
+    monkeypatch.setitem(dmod._SOLVERS, "scipy", broken)
+    t = design(p)
+    c = t.certificates
+    assert c.dare_solver == "slycot" and c.dare_residual <= c.dare_residual_tol
+    assert not np.isfinite(c.dare_cross_check)  # nothing to cross-check against
+    _close(t.P, ref.P, 1e-12)
+    monkeypatch.setitem(dmod._SOLVERS, "slycot", broken)
+    t2 = design(p)  # SG02AD, then Hewer's iteration
+    assert t2.certificates.dare_solver in ("slycot-sg02ad", "hewer")
+    _close(t2.P, ref.P, 1e-12)
+
+
+def test_dare_all_solvers_fail_is_a_typed_error(monkeypatch):
+    dmod = importlib.import_module("lqt_verify.design")
+
+    def broken(*args):
+        raise ValueError("simulated")
+
+    for name in ("scipy", "slycot", "slycot-sg02ad"):
+        monkeypatch.setitem(dmod._SOLVERS, name, broken)
+    monkeypatch.setattr(dmod, "_hewer_dare", lambda *a, **k: (None, "hewer: simulated"))
+    with pytest.raises(DAREError, match="no solver gave an acceptable.*scipy failed: ValueError: simulated"):
+        solve_dare(np.eye(2), np.eye(2), np.eye(2), np.eye(2))
+
+
+@given(tracking_problems())
+def test_certificates_record_dare_provenance_and_cross_check(p):
+    """Every design says which solver made P, how many Newton steps, and the two-solver difference."""
+    c = design(p).certificates
+    assert c.dare_solver in ("scipy", "slycot", "slycot-sg02ad", "hewer")
+    assert 0 <= c.dare_refinement_steps <= 8
+    assert c.dare_residual <= c.dare_residual_tol <= tol.DARE_RESIDUAL_RTOL
+    assert np.isfinite(c.dare_cross_check), "both solvers work on well-posed data"
+    assert c.dare_cross_check <= c.dare_cross_check_tol

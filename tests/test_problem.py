@@ -13,7 +13,7 @@ from scipy.signal import cont2discrete
 from lqt_verify import TrackingProblem
 from lqt_verify import tolerances as tol
 from lqt_verify.costs import stage_costs
-from lqt_verify.errors import ShapeError
+from lqt_verify.errors import NotStabilizableError, NotSymmetricError, ShapeError, UnitCircleUnobservableError
 
 from strategies import tracking_problems
 
@@ -106,3 +106,75 @@ def test_from_statespace_rejects_feedthrough_and_non_statespace():
         TrackingProblem.from_statespace(sys, Q1=np.ones(3), Q2=[1.0, 1.0], R=[1.0], dt=0.1)
     with pytest.raises(ShapeError, match="expected a control.StateSpace"):
         TrackingProblem.from_statespace(control.tf([1], [1, 1]), Q1=np.ones(1), Q2=[1.0], R=[1.0], dt=0.1)
+
+
+# ------------------------------------------------------------------- issue 10: units, weights, symmetry
+def _double_integrator_in(s):
+    A, B, Cr = np.array([[1, 0.1], [0, 1]]), np.array([[0.005], [0.1]]), np.array([[1.0, 0.0]])
+    S, Si = np.diag(s), np.diag(1.0 / np.asarray(s, dtype=float))
+    return S @ A @ Si, S @ B, Cr @ Si
+
+
+@pytest.mark.parametrize("s", [(1e6, 1.0), (1e-6, 1.0), (1.0, 1e6), (1e6, 1e-6)])
+def test_issue10_units_do_not_make_a_controllable_pair_uncontrollable(s):
+    """The README double integrator in other units (e.g. micrometres) is stabilizable and detectable in Q."""
+    A, B, Cr = _double_integrator_in(s)
+    from lqt_verify.problem import pbh_uncontrollable_modes, uncontrollable_eigenvalues
+
+    p = TrackingProblem(A=A, B=B, Cr=Cr, Q1=[0, 1], Q2=[10], R=[0.1])
+    assert p.n == 2
+    assert pbh_uncontrollable_modes(A, B) == [] and uncontrollable_eigenvalues(A, B).size == 0
+
+
+@pytest.mark.parametrize("scale", [1e-20, 1e-10, 1e10, 1e20])
+def test_issue10_weight_scale_does_not_make_a_mode_unobservable(scale):
+    TrackingProblem(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]], Q1=[0, scale], Q2=[10 * scale],
+                    R=[0.1 * scale])
+
+
+@pytest.mark.parametrize("s", [(1.0, 1.0, 1.0), (1e6, 1.0, 1e-6), (1e-5, 1e5, 1.0)])
+def test_genuinely_uncontrollable_mode_is_named_with_an_eigenvalue_A_has(s):
+    """A decoupled, undriven mode at 1.5 is reported in every unit system, by its own value (never a spurious −1)."""
+    A0 = np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.5]])
+    B0 = np.array([[0.005], [0.1], [0.0]])
+    S, Si = np.diag(s), np.diag(1.0 / np.asarray(s))
+    A, B = S @ A0 @ Si, S @ B0
+    with pytest.raises(NotStabilizableError, match=r"uncontrollable mode\(s\).*: 1\.5\+0j$"):
+        TrackingProblem(A=A, B=B, Cr=np.array([[1.0, 0.0, 0.0]]) @ Si, Q1=np.ones(3), Q2=[1.0], R=[1.0])
+    from lqt_verify.problem import uncontrollable_eigenvalues
+
+    lam = uncontrollable_eigenvalues(A, B)
+    eigA = np.linalg.eigvals(A)
+    assert lam.size == 1 and np.min(np.abs(eigA - lam[0])) <= 1e-12 * 1.5
+
+
+def test_unit_circle_unobservable_mode_still_detected_at_every_weight_scale():
+    """The invariance does not blind the test: a mode at 1 unseen by Q is rejected at weight scales 1e±20."""
+    for scale in (1e-20, 1.0, 1e20):
+        with pytest.raises(UnitCircleUnobservableError, match=r"1\+0j"):
+            TrackingProblem(A=np.diag([1.0, 0.5]), B=[[1.0], [1.0]], Cr=[[0.0, 1.0]], Q1=[0.0, 0.0],
+                            Q2=[scale], R=[scale])
+
+
+def test_issue10_symmetry_tolerance_accepts_12_digit_print_and_symmetrizes():
+    """A weight printed to 12 significant digits (relative asymmetry 3e-13) is accepted and symmetrized;
+    a genuinely asymmetric one (1e-6) is rejected, with the measured asymmetry and the tolerance."""
+    Q1 = np.array([[2.0, 0.3], [0.3, 1.0]])
+    Qp = Q1.copy()
+    Qp[0, 1] = float(f"{0.3 * (1 + 2e-12):.12g}")  # as printed to 12 digits: 0.300000000001
+    asym = np.linalg.norm(Qp - Qp.T, 1) / np.linalg.norm(Qp, 1)
+    assert 1e-13 < asym < tol.WEIGHT_SYMMETRY_RTOL
+    p = TrackingProblem(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]], Q1=Qp, Q2=[10], R=[0.1])
+    assert np.array_equal(p.Q1, p.Q1.T) and abs(p.Q1[0, 1] - 0.5 * (Qp[0, 1] + Qp[1, 0])) == 0.0
+    Qbad = Q1.copy()
+    Qbad[0, 1] += 1e-6
+    with pytest.raises(NotSymmetricError, match=r"Q1: expected a symmetric matrix.*> 1e-08"):
+        TrackingProblem(A=[[1, 0.1], [0, 1]], B=[[0.005], [0.1]], Cr=[[1, 0]], Q1=Qbad, Q2=[10], R=[0.1])
+
+
+def test_cr_rank_and_pseudo_inverse_under_extreme_units():
+    """C_r in units 1e6 apart is of full row rank; C_r·C_r_pinv = I and C̄ is a projector (QR-based, no LinAlgError)."""
+    Cr = np.array([[1.0, 1e-6, 0.0], [0.0, 1e-6, 1e-12]]) @ np.diag([1e-6, 1e6, 1e12])
+    p = TrackingProblem(A=np.diag([0.5, 0.6, 0.7]), B=np.eye(3), Cr=Cr, Q1=np.zeros(3), Q2=[1.0, 1.0], R=np.ones(3))
+    _close(p.Cr @ p.Cr_pinv, np.eye(2), scale=1.0)
+    _close(p.Cbar @ p.Cbar, p.Cbar, scale=1.0)
