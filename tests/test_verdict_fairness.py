@@ -242,3 +242,20 @@ def test_zero_reference_at_rest_is_not_an_error():
                 references={"zero": np.zeros((61, 1)), "ramp": np.outer(np.arange(61) / 60, [1.0])})
     res = run_checks(v, only=["preview_optimality_gap"])[0]
     assert res.verdict == CONFIRMED, res.reason
+
+
+def test_centered_qp_where_the_law_never_uses_its_input():
+    """Delay chain with r∞ = 0 from x0 = ones: the LQ gain is Kx = 0 (the chain drains by itself and any input only
+    adds cost), so law (15)'s input is identically 0 — computed here from the DARE's P, whose first row couples to
+    nothing. The check must compare |Δu| on the problem's own input scale, not on max|u_law| = 0."""
+    p = _delay_chain(6)
+    tr = design(p)
+    assert np.max(np.abs(tr.Kx)) <= 1e-12  # the situation this test is about (from P, independently of the check)
+    v = Variant(name="drain", description="x0 = ones, r = 0", source="constructed in this test", problem=p,
+                x0=np.ones(6), r_const=np.zeros(1), horizon=60, references={"ramp": np.outer(np.arange(61) / 60, [1.0])})
+    res = run_checks(v, only=["ih_vs_centered_qp"])[0]
+    assert res.verdict == CONFIRMED, res.reason
+    at_rest = Variant(name="at-rest", description="x0 = x∞", source="constructed in this test", problem=p,
+                      x0=np.zeros(6), r_const=np.zeros(1), horizon=60, references={})
+    res = run_checks(at_rest, only=["ih_vs_centered_qp"])[0]
+    assert res.verdict == NOT_APPLICABLE and "x_0 = x∞" in res.reason

@@ -12,7 +12,6 @@ import numpy as np
 
 from .. import solvers as qp
 from ..evaluation import array_key
-from ..design import steady_state
 from .. import tolerances as tol
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from .registry import check
@@ -124,6 +123,13 @@ def ih_vs_centered_qp(variant, res, t):
         res.reason = ("(A, B) is not controllable (only stabilizable): the terminal equality x_N = x∞ of the centered "
                       "QP ladder is infeasible from a general x_0")
         return res
+    x_inf, u_inf = variant.steady_state(r_inf)
+    dx0 = np.asarray(x0, dtype=float) - x_inf
+    if not np.any(dx0):
+        res.verdict = NOT_APPLICABLE
+        res.reason = ("x_0 = x∞: the model starts at its steady state, where law (15) and the centered QP both stay "
+                      "(δx = δu = 0); there is nothing to compare")
+        return res
     hs, capped = centered_horizons(float(t.certificates.spectral_radius), min_horizon=index)
     res.measure("reachability index of (A, B) (shortest feasible N for x_N = x∞)", index, relation="info")
     ag = variant.memo(("centered_agreement", hs, "equality"),
@@ -132,21 +138,27 @@ def ih_vs_centered_qp(variant, res, t):
     agc = variant.memo(("centered_agreement", (Nc,), "cost"),
                        lambda: qp.centered_agreement(p, t, r_inf, x0, (Nc,), early=_EARLY, terminal="cost"))
     qc = agc.results[0]
-    x_inf, _ = steady_state(t, r_inf)
-    dx0 = np.asarray(x0, dtype=float) - x_inf
+    # |Δu| relative to the size u has on this problem, ‖Kx‖∞‖δx0‖∞ + ‖u∞‖∞ + ‖δx0‖∞/‖B‖∞ (the input that moves
+    # the state by δx0 in one step): law (15)'s own input can be exactly 0 (Kx = 0 on a delay chain that drains by
+    # itself), so max|u_law| alone is no scale
+    u_nat = float(np.linalg.norm(t.Kx, np.inf) * np.max(np.abs(dx0)) + np.max(np.abs(u_inf))
+                  + np.max(np.abs(dx0)) / max(np.linalg.norm(p.B, np.inf), np.finfo(float).tiny))
+    usc = max(ag.scale, agc.scale, u_nat, np.finfo(float).tiny)
+    du_eq = np.asarray(ag.du_early) * ag.scale / usc
+    du_c = np.asarray(agc.du_early) * agc.scale / usc
     J_formula = 0.5 * float(dx0 @ t.P @ dx0)
     note_case = ("" if p.case != "over" else
                  "r > m: (x∞, u∞) is the least-squares steady state of (23) (e∞ ≠ 0); the check is that (15) is "
                  "the LQR about the steady state it converges to. ")
     agree = []  # QP vs law (15): only these can refute the claim
     if capped:
-        res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", ag.du_early[-1],
+        res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", du_eq[-1],
                     relation="info", note=f"horizon capped at {hs[-1]}: ρ = "
                     f"{t.certificates.spectral_radius:.6g} too close to 1 for ρ^N ≤ 1e-9")
     else:
         agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)",
-                                 ag.du_early[-1], tol.QP_RTOL))
-    agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {Nc} (terminal cost P)", agc.du_early[0],
+                                 du_eq[-1], tol.QP_RTOL))
+    agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {Nc} (terminal cost P)", du_c[0],
                              tol.QP_RTOL, note="P is the infinite-horizon cost-to-go: exact for every N"))
     m_value = res.measure("|J_QP(terminal P) − ½δx0ᵀPδx0| / max(½δx0ᵀPδx0, tiny)",
                           abs(qc.cost - J_formula) / max(abs(J_formula), np.finfo(float).tiny), tol.QP_RTOL,
@@ -158,7 +170,7 @@ def ih_vs_centered_qp(variant, res, t):
                     abs(qc.objective - qc.cost) / max(abs(qc.cost), np.finfo(float).tiny), tol.QP_RTOL),
         res.measure("max primal residual (ours)", max(r.primal_residual for r in ag.results + agc.results),
                     tol.QP_RTOL)]
-    res.measure("early |Δu| at the smallest N (shows the ladder falls)", ag.du_early[0], relation="info")
+    res.measure("early |Δu| at the smallest N (shows the ladder falls)", du_eq[0], relation="info")
     bad = _failed(agree)
     if _accuracy_error(res, accuracy):
         res.reason = note_case + res.reason
@@ -174,16 +186,16 @@ def ih_vs_centered_qp(variant, res, t):
     else:
         res.verdict = CONFIRMED
         res.reason = note_case + (
-            f"centered QP = law (15): early max|Δu|/max|u| falls {ag.du_early[0]:.2e} → {ag.du_early[-1]:.2e} "
-            f"over N = {hs[0]} … {hs[-1]}; with terminal cost P it is {agc.du_early[0]:.2e} at N = {Nc}")
+            f"centered QP = law (15): early max|Δu|/max|u| falls {du_eq[0]:.2e} → {du_eq[-1]:.2e} "
+            f"over N = {hs[0]} … {hs[-1]}; with terminal cost P it is {du_c[0]:.2e} at N = {Nc}")
     _confirm_or_error(res)
-    prof = np.maximum(ag.du_profile, 1e-18)
+    prof = np.maximum(np.asarray(ag.du_profile) * ag.scale / usc, 1e-18)
     res.details["plots"] = [{
         "title": f"|u_QP,k − u_(15),k| / max|u|, N = {hs[-1]} (terminal x_N = x∞; zeros drawn at 1e-18)",
         "kind": "semilogy", "x": list(range(len(prof))), "series": {"|Δu_k|": prof.tolist()},
         "xlabel": "k", "ylabel": "relative |Δu_k|"}]
-    rows = [[N, float(d), "x_N = x∞", *_qp_row(r)] for N, d, r in zip(ag.horizons, ag.du_early, ag.results)]
-    rows.append([Nc, float(agc.du_early[0]), "terminal P", *_qp_row(qc)])
+    rows = [[N, float(d), "x_N = x∞", *_qp_row(r)] for N, d, r in zip(ag.horizons, du_eq, ag.results)]
+    rows.append([Nc, float(du_c[0]), "terminal P", *_qp_row(qc)])
     res.details["tables"] = [{"title": "Centered QP (Clarabel) vs law (15)",
                               "columns": ["N", f"max_k<{_EARLY} |Δu|/max|u|", "terminal", "status", "iterations",
                                           "compile s", "solve s"], "rows": rows}]
@@ -195,7 +207,7 @@ def _gain_text(slope: float, Jc_law: float, horizon: int) -> str:
     rel = abs(slope) / max(abs(Jc_law), np.finfo(float).tiny)
     over = rel * horizon
     practical = ("negligible in practice" if over <= tol.LITERAL_GAIN_NEGLIGIBLE else "not negligible in practice")
-    return (f"the gain per step is {slope:.3g} against J_c(law) = {Jc_law:.6g}, i.e. {rel:.2g}·J_c per step and "
+    return (f"The gain per step is {slope:.3g} against J_c(law) = {Jc_law:.6g}, i.e. {rel:.2g}·J_c per step and "
             f"{over:.2g}·J_c over the model's horizon K = {horizon}: refuted, and {practical}")
 
 
