@@ -54,7 +54,8 @@ CERTIFY_RTOL = 1e-8
 #: — measured: ρ = 1 − 2.9e-9 for a double eigenvalue −1 seen by a rank-1 Q. A rejection counts as false only when
 #: the independent solution is stabilizing beyond such a perturbation.
 CERTIFY_MARGIN = 1e-6
-#: relative entrywise perturbation of A, B, R under which a certified solution must stay certified
+#: relative entrywise perturbation of A, B, Q, R under which a certified solution must stay certified (measured:
+#: a near-singular P whose closed loop flips between ρ < 1 and ρ = 1.22 with a 1e-16 change of Q)
 CERTIFY_PERTURBATION = 1e-10
 
 
@@ -102,25 +103,30 @@ def _certify_once(A, B, Q, R):
     return good
 
 
-def independent_certificate(s) -> str | None:
+def independent_certificate(s, Q=None) -> str | None:
     """Name of an independent solver that certifies a *robust* stabilizing DARE solution, or None.
 
-    Certified: residual and ρ as above for the data and for two copies perturbed entrywise by a relative
-    CERTIFY_PERTURBATION (the same solver each time). A problem within round-off of one without a
+    Certified: residual and ρ as above for the data and for two copies of (A, B, Q, R) perturbed entrywise
+    by a relative CERTIFY_PERTURBATION (the same solver each time). A problem within round-off of one without a
     stabilizing solution (an unobservable unit-circle mode split by the rounding of A) can have a
     stabilizing solution of its floating-point data whose closed loop moves across the unit circle under
     such perturbations (measured: ρ from 0.72 to 1.01 at 1e-10); that is not a certificate.
+
+    ``Q`` is the state weight of the DARE the package solved (``TrackingProblem.Q``) when the problem was
+    built, so that solver and package solve the same equation; else Q of (5) recomputed here. (Measured on
+    one marginal system with a rank-3 Q of order 5: the two Q differ by 5e-16 relative and scipy's closed loop
+    flips from ρ = 0.86 to ρ = 1.22 between them — an equation that ill-posed certifies nothing.)
     """
     A, B, R = (np.asarray(s[k], dtype=float) for k in ("A", "B", "R"))
-    Q = _independent_Q(s)
+    Q = _independent_Q(s) if Q is None else np.asarray(Q, dtype=float)
     R = 0.5 * (R + R.T)
     good = _certify_once(A, B, Q, R)
     rng = np.random.default_rng(0)
     for _ in range(2):
         if not good:
             return None
-        Ap, Bp, Rp = (M * (1 + CERTIFY_PERTURBATION * rng.standard_normal(M.shape)) for M in (A, B, R))
-        good &= _certify_once(Ap, Bp, Q, 0.5 * (Rp + Rp.T))
+        Ap, Bp, Rp, Qp = (M * (1 + CERTIFY_PERTURBATION * rng.standard_normal(M.shape)) for M in (A, B, R, Q))
+        good &= _certify_once(Ap, Bp, 0.5 * (Qp + Qp.T), 0.5 * (Rp + Rp.T))
     return sorted(good)[0] if good else None
 
 
@@ -158,6 +164,7 @@ def run_campaign(n_systems: int, *, seed: int = CAMPAIGN_SEED, downstream: bool 
         s = campaign_system(rng)
         labels = s.pop("labels")
         classes[(labels["case"], labels["a_class"])] += 1
+        p = None
         try:
             p = TrackingProblem(**s)
             reg = regulator(p)
@@ -170,7 +177,7 @@ def run_campaign(n_systems: int, *, seed: int = CAMPAIGN_SEED, downstream: bool 
             if why is not None:
                 out["degenerate"] += 1
                 continue
-            who = independent_certificate(s)
+            who = independent_certificate(s, None if p is None else p.Q)
             if who is not None:
                 out["false_rejections"].append((i, dict(labels), who, f"{type(exc).__name__}: {exc}"[:300]))
             continue
