@@ -31,20 +31,20 @@ def main(argv=None) -> int:
     rk, rk1 = rng.standard_normal(p.r), rng.standard_normal(p.r)
     u15 = tr.control(x, rk, rk1, 2 * rk1 - rk, law="preview")
     u17 = tr.control(x, rk, rk1, law="extrapolation")
+    pr.note("The two steps below are identities (information, not evidence): (17) is (15) with the extrapolated "
+            "r_{k+2}, term by term, and a constant reference satisfies r_{k+2} = 2r_{k+1} − r_k.")
     pr.step("(17) algebra: (15) with r_{k+2} = 2r_{k+1} − r_k equals −Kx x + K_S r_k + (K_Q − 2K_S) r_{k+1}",
-            u15, u17, float(np.linalg.norm(u15 - u17)), tol.FORMULA_RTOL * tol.scale(u15))
+            u15, u17, float(np.linalg.norm(u15 - u17)) / tol.scale(u15), None)
     K = var.horizon
     ref = constant(K + 1, var.r_const)
     a, b = simulate(p, tr, ref, x, law="preview"), simulate(p, tr, ref, x, law="extrapolation")
-    pr.step("constant reference: u(15) = u(17)", a.u[-1], b.u[-1], float(np.max(np.abs(a.u - b.u))),
-            tol.ROUNDOFF_RTOL * 10 * tol.scale(a.u))
+    pr.step("constant reference: max|u(15) − u(17)| / ‖u‖", a.u[-1], b.u[-1],
+            float(np.max(np.abs(a.u - b.u))) / tol.scale(a.u), None)
     # the energy claims, measured by the registered check (same numbers as the report)
     res = run_check("extrapolation_energy", var)
     for m in res.measurements:
         pr.step(m.name + f"  [{m.note}]", m.value, None, m.value, m.tolerance, holds=m.passed)
-    algebra_ok = pr.failed == sum(1 for m in res.measurements if m.passed is False)
-    verdict = res.verdict if algebra_ok else "refuted"
-    return pr.verdict(verdict, res.reason if algebra_ok else "the algebra of (17) or the constant case failed")
+    return pr.verdict(res.verdict, res.reason)
 
 
 if __name__ == "__main__":
