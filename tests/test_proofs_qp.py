@@ -70,3 +70,24 @@ def test_literal_cost_8_script_gives_the_predicted_verdict(monkeypatch, capsys, 
     assert _verdict(out) == expected, out
     assert code == (0 if expected == "CONFIRMED" else 1)
     assert "FAILS" not in out  # a refutation here is by the numbers, with every agreement step holding
+
+
+def test_literal_cost_8_script_not_applicable_for_r_greater_than_m(monkeypatch, capsys):
+    """r > m: the paper calls the problem unsolvable, so 'minimizes (8)' is not-applicable (not refuted)."""
+    v = get_variant("cartpole-underactuated")
+    assert v.problem.r > v.problem.m
+    code, out = _run(monkeypatch, capsys, "literal_cost_8.py", "--model", "cartpole-underactuated")
+    assert _verdict(out) == "NOT-APPLICABLE", out
+    assert code == 0
+
+
+def test_literal_cost_8_script_says_why_it_holds_when_the_linear_terms_vanish(monkeypatch, capsys):
+    """On the double integrator u∞ = 0 and ȳ∞ = C̄x∞ = 0 (predicted here from the steady state), so the linear terms
+    of ℓ vanish: the confirmation must say that this is why it holds."""
+    v = get_variant("double-integrator")
+    p = v.problem
+    x_inf, u_inf = steady_state(design(p), v.r_const)
+    trivial = np.linalg.norm(u_inf) <= 1e-12 and np.linalg.norm(p.Cbar @ x_inf) <= 1e-12
+    code, out = _run(monkeypatch, capsys, "literal_cost_8.py", "--model", "double-integrator", "--horizon", "200")
+    assert _verdict(out) == "CONFIRMED", out
+    assert ("only because the linear terms vanish" in " ".join(out.split())) == trivial, out  # text is wrapped
