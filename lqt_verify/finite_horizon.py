@@ -17,8 +17,9 @@ from .references import as_reference
 __all__ = ["FiniteHorizonSolution", "finite_horizon", "METHODS"]
 
 #: ``"auto"``: exact recursion until P_k is certified converged, then the time-invariant filters;
-#: ``"exact"``: the step-by-step recursion (7) for every k
-METHODS = ("auto", "exact")
+#: ``"exact"``: the step-by-step recursion (7) for every k; ``"square-root"``: (7) step by step in orthogonal
+#: (square-root) form, without forming G_k = R + BᵀP_{k+1}B
+METHODS = ("auto", "exact", "square-root")
 
 _G_NAME = "G_k = R + BᵀP_{k+1}B"
 #: the Newton certificate is tried once the step ‖P_k − P_{k+1}‖ (the DARE residual of P_{k+1}) is below this
@@ -49,8 +50,8 @@ class FiniteHorizonSolution:
     cost: float
     """the optimal value of (5) (= (3)), with the paper's factor ½"""
     method: str = "exact"
-    """how (7) was evaluated: ``"exact"`` (step by step for every k) or ``"converged"`` (step by step for
-    k >= ``converged_index``, constant gains and time-invariant filters below it)"""
+    """how (7) was evaluated: ``"exact"`` (step by step for every k), ``"converged"`` (step by step for
+    k >= ``converged_index``, constant gains and time-invariant filters below it) or ``"square-root"``"""
     converged_index: int | None = None
     """the k at which ‖P_k − P‖/‖P‖ <= ``convergence_tolerance`` was certified (None: never within N)"""
     convergence_measure: float | None = None
@@ -83,7 +84,8 @@ def _check_gain_matrix(G, k: int, P_next, P_prev=None) -> None:
             f"has condition number {cond:.3g} > {tol.MAX_CONDITION:.0e} (eigenvalues {w[0]:.3g} … {w[-1]:.3g}): "
             "R is lost in rounding against BᵀP_{k+1}B in a direction of the inputs that BᵀP_{k+1}B does not "
             "weigh, so the recursion (7), which solves with G_k, cannot give u_k to working precision (the QP "
-            "(5) itself may still be well posed: a KKT/QP solve, e.g. lqt_verify.ocp, does not form G_k)",
+            "(5) itself may still be well posed: method='square-root' and a KKT/QP solve, e.g. lqt_verify.ocp, do "
+            "not form G_k)",
             matrix=_G_NAME, condition=cond, index=k)
 
 
@@ -234,6 +236,94 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
     return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=kc, measure=measure, measured_at=measured_at)
 
 
+def _sorted_r(M) -> np.ndarray:
+    """R factor of the Householder QR of M with its rows sorted by decreasing 2-norm.
+
+    Row sorting makes Householder QR accurate for stiff weighted least squares (rows of very different size,
+    e.g. R^½ = 1e-7 against P^½B = 1e2): Powell & Reid (1969), Cox & Higham (1998).
+    """
+    order = np.argsort(-np.linalg.norm(M, axis=1), kind="stable")
+    return np.linalg.qr(M[order], mode="r")
+
+
+def _solve_square_root(problem, ref, x0):
+    """(7) step by step in square-root (information) form: P_k = S_kᵀS_k and SR_k = S_kᵀw_k are carried as the
+    factors (S_k, w_k), and every step is one orthogonal triangularization, so G_k = R + BᵀP_{k+1}B (= R_uᵀR_u)
+    and BᵀSR_{k+1} are never formed.
+
+    Step k: the row-sorted QR of :math:`[S_{k+1}B,\\ S_{k+1}A,\\ w_{k+1};\\ R^{1/2},\\ 0,\\ 0]` gives
+    :math:`[R_u, X, z_1;\\ 0, Y, z_2]`; then :math:`K_{x_k} = R_u^{-1}X`, :math:`v_k = R_u^{-1}z_1` (the least-squares
+    solution of u_k), the cost-to-go from k + 1 is :math:`\\|Yx - z_2\\|^2`, and the QR of
+    :math:`[S_Q, S_Q\\tilde x_k;\\ Y, z_2]` with :math:`S_Q = [Q_1^{1/2}\\bar C;\\ Q_2^{1/2}C_r]`
+    (:math:`S_Q^T S_Q = Q`, :math:`S_Q \\tilde x_k = [0;\\ Q_2^{1/2} r_k]`) gives :math:`[S_k, w_k]`.
+    """
+    from scipy.linalg import solve_triangular
+
+    def sqrt_psd(M):
+        w, V = np.linalg.eigh(M)
+        return (V * np.sqrt(np.clip(w, 0, None))) @ V.T
+
+    A, B = problem.A, problem.B
+    n, m = problem.n, problem.m
+    N = ref.shape[0] - 1
+    SQ = np.vstack([sqrt_psd(problem.Q1) @ problem.Cbar, sqrt_psd(problem.Q2) @ problem.Cr])  # (n + r) × n
+    wQ = np.hstack([np.zeros((N + 1, n)), ref @ sqrt_psd(problem.Q2).T])  # rows S_Q x̃_k
+    Rh = sqrt_psd(problem.R)
+    P = np.empty((N + 1, n, n))
+    SR = np.empty((N + 1, n))
+    K = np.empty((N, m, n))
+    vff = np.empty((N, m))
+    Q = problem.Q
+    S, w = SQ, wQ[N]
+    P[N] = Q
+    SR[N] = Q @ problem.reference_state(ref[N:N + 1])[0]
+    for k in range(N - 1, -1, -1):
+        p = S.shape[0]
+        M = np.zeros((p + m, m + n + 1))
+        M[:p, :m] = S @ B
+        M[:p, m:m + n] = S @ A
+        M[:p, m + n] = w
+        M[p:, :m] = Rh
+        F = _sorted_r(M)
+        Ru = F[:m, :m]
+        d = np.abs(np.diag(Ru))
+        if not (np.all(np.isfinite(F)) and d.min() > 0):
+            raise RecursionDivergedError(
+                f"finite_horizon (square-root form): the factor R_u of G_{k} = R_uᵀR_u is singular or not finite "
+                f"at k = {k} (|diag| {d.min():.3g} … {d.max():.3g})", matrix=f"G_{k}", index=k)
+        sol = solve_triangular(Ru, F[:m, m:])
+        K[k] = sol[:, :n]
+        vff[k] = sol[:, n]
+        Y = np.zeros((n, n))
+        z2 = np.zeros(n)
+        rows = F.shape[0] - m
+        Y[:min(rows, n)] = F[m:m + n, m:m + n]
+        z2[:min(rows, n)] = F[m:m + n, m + n]
+        F2 = _sorted_r(np.vstack([np.column_stack([SQ, wQ[k]]), np.column_stack([Y, z2])]))
+        S, w = F2[:n, :n], F2[:n, n]
+        if S.shape[0] < n:
+            S = np.vstack([S, np.zeros((n - S.shape[0], n))])
+            w = np.concatenate([w, np.zeros(n - w.shape[0])])
+        P[k] = S.T @ S
+        SR[k] = S.T @ w
+        if not (np.all(np.isfinite(P[k])) and np.all(np.isfinite(SR[k]))):
+            raise RecursionDivergedError(f"finite_horizon (square-root form): P_{k} or SR_{k} of (7) is not finite "
+                                         f"(overflow at k = {k})", matrix=f"P_{k}", index=k)
+    x = np.empty((N + 1, n))
+    u = np.empty((N, m))
+    x[0] = x0
+    for k in range(N):
+        u[k] = -K[k] @ x[k] + vff[k]
+        x[k + 1] = A @ x[k] + B @ u[k]
+    return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=None, measure=None, measured_at=None)
+
+
+def _square_root(problem, ref, x0):
+    """:func:`_solve_square_root` without overflow warnings (overflow is detected and raised as a typed error)."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _solve_square_root(problem, ref, x0)
+
+
 def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "auto") -> FiniteHorizonSolution:
     """Exact minimizer of the finite-horizon cost (3)/(5) by the recursion (7).
 
@@ -268,12 +358,22 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     loops) the exact recursion is used for every k; ``method``, ``converged_index``,
     ``convergence_measure`` and ``note`` of the result say which happened.
 
-    Inputs without effect
-    ---------------------
-    If :math:`G_k` is near-singular and B has a numerical null space (rank B < m, e.g. m > n), the
-    component :math:`V_2^T u` (null space of B) does not move the state and its optimum is fixed by R alone;
-    (7) is then run on :math:`u = T a` (see ``input_reduction``), which is the same QP up to the measured
-    ‖B V₂‖/‖B‖, and :math:`G_k` of the reduced inputs is well conditioned.
+    Near-singular G_k
+    -----------------
+    :math:`G_k` is formed explicitly, so an R far below :math:`B^T P_{k+1} B` in a direction that
+    :math:`B^T P_{k+1} B` does not weigh is lost in rounding (cond(G_k) > ``MAX_CONDITION``), although the QP
+    may be well posed. Then, in this order:
+
+    1. if B has a numerical null space (rank B < m, e.g. m > n), the component :math:`V_2^T u` does not move
+       the state and its optimum is fixed by R alone; (7) is run on :math:`u = T a` (``input_reduction``:
+       the same QP up to the measured ‖B V₂‖/‖B‖), whose :math:`G_k` is well conditioned;
+    2. otherwise (7) is evaluated in **square-root form** for every k (``method="square-root"``): the factors
+       :math:`P_k = S_k^T S_k`, :math:`SR_k = S_k^T w_k` are propagated by row-sorted Householder QR of
+       :math:`[S_{k+1}B, S_{k+1}A, w_{k+1}; R^{1/2}, 0, 0]`, which never forms :math:`G_k`; its accuracy is
+       governed by the row-wise condition of that matrix, about √cond(R) (bounded by the validation of R:
+       λ_min(R) > PSD_RTOL·λ_max(R)), not by cond(G_k).
+
+    ``method`` and ``note`` of the result say which was used.
 
     Parameters
     ----------
@@ -281,8 +381,8 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
         Rows :math:`r_0 … r_N` (the horizon N is ``len(reference) − 1``, N >= 1).
     x0 : (n,) array_like
         Initial state :math:`x_0 = a`.
-    method : {"auto", "exact"}
-        See *Evaluation*.
+    method : {"auto", "exact", "square-root"}
+        See *Evaluation* and *Near-singular G_k*.
 
     Raises
     ------
@@ -290,16 +390,15 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
         Wrong reference or x0 shape, or N < 1.
     InputError
         Unknown ``method``.
-    IllConditionedError
-        :math:`G_k = R + B^T P_{k+1} B` has a condition number above ``MAX_CONDITION`` (and no null space of B
-        explains it); names the matrix, k and the condition number.
     RecursionDivergedError
         P_k, SR_k or the trajectory overflowed (NaN/inf); names the quantity and k.
 
     References
     ----------
     Paper, Section III, eqs. (3), (5), (6), (7); G. A. Hewer, "An iterative technique for the computation of
-    the steady state gains for the discrete optimal regulator", IEEE TAC 16 (1971) (the Newton step).
+    the steady state gains for the discrete optimal regulator", IEEE TAC 16 (1971) (the Newton step);
+    M. J. D. Powell and J. K. Reid (1969), A. J. Cox and N. J. Higham, BIT 38 (1998) (row-sorted Householder QR
+    for stiff weighted least squares).
     """
     if method not in METHODS:
         raise InputError(f"method: expected one of {METHODS}, found {method!r}")
@@ -310,19 +409,24 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     x0 = v.as_vector("x0", x0, problem.n)
     T = None
     leak = None
-    try:
-        out = _solve(problem, ref, x0, method=method, T=None)
-    except IllConditionedError as exc:
-        red = _input_reduction(problem)
-        if red is None:
-            raise
-        T, leak = red
+    fallback = None  # the IllConditionedError of G_k that sent the evaluation to the square-root form
+    if method == "square-root":
+        out = _square_root(problem, ref, x0)
+    else:
         try:
-            out = _solve(problem, ref, x0, method=method, T=T)
-        except IllConditionedError as exc2:
-            raise IllConditionedError(
-                f"{exc2} (after reducing the inputs to range(Bᵀ), rank {T.shape[1]} of m = {problem.m}; "
-                f"unreduced: {exc})", matrix=exc2.matrix, condition=exc2.condition, index=exc2.index) from exc
+            out = _solve(problem, ref, x0, method=method, T=None)
+        except IllConditionedError as exc:
+            out = None
+            red = _input_reduction(problem)
+            if red is not None:
+                T, leak = red
+                try:
+                    out = _solve(problem, ref, x0, method=method, T=T)
+                except IllConditionedError:
+                    T = leak = None
+            if out is None:
+                fallback = exc
+                out = _square_root(problem, ref, x0)
     x, u, P, SR, K, vff = out["x"], out["u"], out["P"], out["SR"], out["K"], out["v"]
     for name, arr in (("SR", SR), ("x", x), ("u", u)):
         bad = ~np.all(np.isfinite(arr.reshape(arr.shape[0], -1)), axis=1)
@@ -343,8 +447,13 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
                 f"gains and "
                 f"time-invariant filters (Schur + lfilter) for k = 0 … {kc - 1}")
     else:
-        used = "exact"
-        if method == "exact":
+        used = "square-root" if (method == "square-root" or fallback is not None) else "exact"
+        if used == "square-root":
+            note = (f"recursion (7) in square-root form (row-sorted Householder QR, G_k never formed) for every "
+                    f"k = 0 … {N - 1} " + ("(method='square-root')" if fallback is None else
+                                          f"because {_G_NAME} at k = {fallback.index} has condition number "
+                                          f"{fallback.condition:.3g} > {tol.MAX_CONDITION:.0e} (method='{method}')"))
+        elif method == "exact":
             note = f"exact recursion (7) for every k = 0 … {N - 1} (method='exact')"
         elif meas is None:
             note = (f"exact recursion (7) for every k = 0 … {N - 1}: P_k did not settle within N = {N} steps "

@@ -247,23 +247,40 @@ def test_issue10_two_equal_inputs_with_tiny_R_is_solved():
         assert max(d.values()) <= tol.FH_AGREEMENT_RTOL
 
 
-def test_singular_gain_matrix_is_a_typed_error():
+def test_singular_gain_matrix_is_solved_in_square_root_form():
     """B invertible but rotated, Q = diag(1e4, 0) (Q1 = 0) and R = 1e-14·I: G_{N−1} = R + BᵀQB loses R in
-    rounding (cond = inf in floating point) and B has no null space to remove: IllConditionedError naming
-    G_k, k and the condition number, never numpy's LinAlgError. (The QP itself is well posed here — the sparse
-    KKT solve above handles it — so the message says that (7), which solves with G_k, is what fails.)"""
+    rounding (cond = inf in floating point) and B has no null space to remove, but the QP is well posed (the
+    sparse KKT solve does not form G_k). (7) falls back to its square-root form, says so, and matches the KKT
+    solve; never numpy's LinAlgError, never a 1e16 gain."""
     from lqt_verify import TrackingProblem
-    from lqt_verify.errors import IllConditionedError, NumericalError
 
     c, s = np.cos(0.5), np.sin(0.5)
     p = TrackingProblem(A=[[0.5, 0.1], [0.0, 0.3]], B=[[c, -s], [s, c]], Cr=[[1.0, 0.0]], Q1=[0.0, 0.0],
                         Q2=[1e4], R=[1e-14, 1e-14])
-    for method in ("auto", "exact"):
-        with pytest.raises(IllConditionedError, match=r"G_k = R \+ BᵀP_\{k\+1\}B at k = 4 .*condition number") as e:
-            finite_horizon(p, np.ones((6, 1)), np.zeros(2), method=method)
-        assert isinstance(e.value, NumericalError) and isinstance(e.value, RuntimeError)
-        assert e.value.matrix.startswith("G_k") and e.value.index == 4  # k = N − 1
-        assert not e.value.condition <= tol.MAX_CONDITION
+    rng = np.random.default_rng(2)
+    ref, x0 = rng.standard_normal((41, 1)), rng.standard_normal(2)
+    x, u, cost = kkt_solution(p, ref, x0)
+    for method in ("auto", "exact", "square-root"):
+        sol = finite_horizon(p, ref, x0, method=method)
+        assert sol.method == "square-root", sol.note
+        if method != "square-root":
+            assert "because G_k = R + BᵀP_{k+1}B at k = 39 has condition number" in sol.note, sol.note
+        d = {"u": tol.rel_diff(sol.u, u), "x": tol.rel_diff(sol.x, x), "cost": abs(sol.cost - cost) / cost}
+        print(f"rotated B, R = 1e-14 I, method={method}: vs KKT " + ", ".join(f"{k} {v:.1e}" for k, v in d.items())
+              + f" (tolerance {tol.FH_AGREEMENT_RTOL:.0e})")
+        assert max(d.values()) <= tol.FH_AGREEMENT_RTOL
+
+
+@pytest.mark.parametrize("name", ["quadrotor", "cartpole", "quadruple-tank-overactuated", "cartpole-underactuated"])
+def test_square_root_form_equals_exact_recursion_and_kkt(name):
+    p, ref, x0 = _case(name, 120)
+    sq = finite_horizon(p, ref, x0, method="square-root")
+    ex = finite_horizon(p, ref, x0, method="exact")
+    x, u, cost = kkt_solution(p, ref, x0)
+    d = {f: tol.rel_diff(getattr(sq, f), getattr(ex, f)) for f in FIELDS}
+    d.update({"u vs KKT": tol.rel_diff(sq.u, u), "x vs KKT": tol.rel_diff(sq.x, x)})
+    print(f"{name}: square-root vs exact " + ", ".join(f"{k} {v:.1e}" for k, v in d.items()))
+    assert sq.method == "square-root" and max(d.values()) <= tol.FH_AGREEMENT_RTOL
 
 
 def test_overflow_of_the_recursion_is_a_typed_error():
@@ -281,7 +298,7 @@ def test_unknown_method_is_an_input_error():
     from lqt_verify.catalogue import double_integrator
     from lqt_verify.errors import InputError
 
-    with pytest.raises(InputError, match=r"method: expected one of \('auto', 'exact'\), found 'fast'"):
+    with pytest.raises(InputError, match=r"method: expected one of \('auto', 'exact', 'square-root'\), found 'fast'"):
         finite_horizon(double_integrator().problem, np.zeros((5, 1)), np.zeros(2), method="fast")
 
 
