@@ -235,3 +235,18 @@ def test_unique_stems():
     stems = unique_stems(specs)
     assert len({s.lower() for s in stems}) == len(stems) and "index" not in {s.lower() for s in stems}
     assert stems[:3] == ["a", "a-2", "a-3"]
+
+
+def test_generate_reports_refuses_a_file_as_out_dir(tmp_path):
+    """The Python API gives the same typed error as the command line (no FileExistsError traceback)."""
+    from lqt_verify.errors import InputError
+    from lqt_verify.runner import ModelSpec, check_out_dir, generate_reports
+
+    f = tmp_path / "reports"
+    f.write_text("not a directory")
+    with pytest.raises(InputError, match=r"out_dir .*reports': expected a directory for the reports, found a regular file"):
+        generate_reports([ModelSpec("variant", "double-integrator")], f, only=[], jobs=1)
+    with pytest.raises(InputError, match=r"is a regular file, not a directory"):
+        check_out_dir(f / "deeper" / "still")
+    made = check_out_dir(tmp_path / "new" / "dir", create=True)
+    assert made.is_dir()
