@@ -61,11 +61,31 @@ def test_the_hold_kicks_the_last_input_and_the_check_leaves_it_out():
 
 
 # ------------------------------------------------------------------ point 2: a stand-in cannot refute Table I
-def test_not_reproducible_is_a_verdict_with_a_docstring():
-    import lqt_verify.results as R
+def test_not_reproducible_is_a_verdict():
+    assert NOT_REPRODUCIBLE in VERDICTS
+    assert CheckResult("x", "c", "(1)", NOT_REPRODUCIBLE).verdict == NOT_REPRODUCIBLE
+    with pytest.raises(ValueError, match="kind"):
+        CheckResult("x", "c", "(1)", CONFIRMED, kind="false-ish")
 
-    assert NOT_REPRODUCIBLE in VERDICTS and "stand-in" in (R.__doc__ or "") + open(R.__file__).read()
-    CheckResult("x", "c", "(1)", NOT_REPRODUCIBLE)  # accepted
+
+def test_energy_about_the_steady_state_does_not_depend_on_the_run_length():
+    """Σ‖u‖² grows like K‖u∞‖² once a reference holds, diluting any difference between (15) and (17); about the
+    steady state the sums converge. Two runs of a ramp-then-hold, K and 4K samples: the ratio about u∞ agrees to
+    round-off, the raw ratio does not."""
+    from lqt_verify.checks.theorems import energy_about_steady_state
+    from lqt_verify.references import ramp_then_hold
+
+    v = variant("dc-motor")  # u∞ ≠ 0 (a motor held at speed needs voltage)
+    p, tr = v.problem, design(v.problem)
+    ratios, raw = [], []
+    for K in (200, 800):
+        ref = ramp_then_hold(K + 1, v.r_const / 10, hold=10)
+        a = simulate(p, tr, ref, v.x0, law="preview")
+        b = simulate(p, tr, ref, v.x0, law="extrapolation")
+        ratios.append(energy_about_steady_state(tr, b)[0] / energy_about_steady_state(tr, a)[0])
+        raw.append(float(np.sum(b.u[:K - 1] ** 2) / np.sum(a.u[:K - 1] ** 2)))
+    assert ratios[0] == pytest.approx(ratios[1], rel=1e-9)
+    assert abs(raw[0] - 1) > 2 * abs(raw[1] - 1)  # the raw ratio is diluted towards 1 by the longer hold (≈ K)
 
 
 # ------------------------------------------------------------------ point 3: qualitative words
