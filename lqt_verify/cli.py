@@ -172,7 +172,7 @@ def _cmd_check(args, out) -> int:
             for r in results:
                 counts[r.verdict] = counts.get(r.verdict, 0) + 1
             print(", ".join(f"{n} {v}" for v, n in counts.items()), file=out)
-    return _exit_code(r.verdict for r in results)
+    return _exit_code(results)
 
 
 class _Progress:
