@@ -158,9 +158,10 @@ def extrapolation_error(reference) -> float:
     """max‖r_{k+2} − 2r_{k+1} + r_k‖ / max‖r_k − r_0‖: how wrong the extrapolation of (17) is.
 
     0 for a ramp, 1 for a step; compared with
-    :data:`~lqt_verify.tolerances.SMOOTH_EXTRAPOLATION_RTOL` to call a reference smooth.
+    :data:`~lqt_verify.tolerances.SMOOTH_EXTRAPOLATION_RTOL` to call a reference smooth. NaN (not
+    measurable) for fewer than three samples; a complex or non-finite reference is an InputError.
     """
-    ref = np.asarray(reference, dtype=float)
+    ref = v.as_array("reference", reference, ndim=(1, 2))
     if ref.ndim != 2 or ref.shape[0] < 3:
         return float("nan")
     d2 = float(np.max(np.linalg.norm(ref[2:] - 2 * ref[1:-1] + ref[:-2], axis=1)))

@@ -20,7 +20,8 @@ from lqt_verify import Estimator, TrackingProblem, cli, design, simulate
 from lqt_verify import errors as E
 from lqt_verify.estimation import estimator_from_gain, estimator_from_poles, kalman_estimator
 from lqt_verify.modelfile import dump_model
-from lqt_verify.references import as_reference, constant, make_reference, ramp, ramp_then_hold, sinusoid, step
+from lqt_verify.references import (as_reference, constant, extrapolation_error, make_reference, ramp, ramp_then_hold,
+                                   sinusoid, step)
 from lqt_verify.simulation import propagate
 
 #: the README double integrator with a measured position (C) for the estimator rows
@@ -141,6 +142,7 @@ BAD = [
     ("reference-nan", lambda: as_reference([[0.0], [np.nan]], 1), E.NotFiniteError, r"^reference: expected finite entries"),
     ("reference-complex", lambda: as_reference(np.ones((3, 1)) * 1j, 1), E.NotRealError, r"^reference: expected a real"),
     ("reference-3d", lambda: as_reference(np.zeros((3, 1, 1)), 1), E.ShapeError, r"^reference: expected an array with 1 or 2 dimension"),
+    ("extrapolation-error-complex", lambda: extrapolation_error(np.ones((5, 1)) * (1 + 1j)), E.NotRealError, r"^reference: expected a real"),
     # --- simulate: laws, x0, seed
     ("law-unknown", lambda: _sim(law="Preview"), E.InputError, r"^law: expected one of \('preview', 'extrapolation'\)"),
     ("law-none", lambda: _sim(law=None), E.InputError, r"^law: expected one of"),
