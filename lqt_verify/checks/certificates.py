@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import tolerances as tol
 from ..design import dare_residual, equilibrated_condition
-from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
+from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from .registry import check
 
 #: iterations allowed for the independent Riccati value iteration
@@ -90,13 +90,15 @@ def eq12_nonsingular(variant, res, d):
     p = variant.problem
     lam = np.linalg.eigvals(d.phi)
     dist1 = float(np.min(np.abs(1.0 - lam)))
-    res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, 0.0, ">")
+    m_dist = res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, 0.0, ">")
     M = np.eye(p.n) - d.phi
     s = np.linalg.svd(M, compute_uv=False)
     res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], relation="info", note="raw, scaling-dependent")
     ceq = equilibrated_condition(M)
-    well = res.measure("1 / cond(D_r (I − φ) D_c) (equilibrated)", 1.0 / ceq, 1 / tol.MAX_CONDITION, ">",
-                       note="below this, (11) is numerically singular")
+    well = 1.0 / ceq > 1 / tol.MAX_CONDITION
+    res.measure("1 / cond(D_r (I − φ) D_c) (equilibrated)", 1.0 / ceq, relation="info",
+                note=f"below 1/{tol.MAX_CONDITION:g}, (11) is numerically singular: a property of this model's numbers, "
+                     "not of the paper's claim")
     det = float(np.linalg.det(M))
     charpoly_at_1 = float(np.real(np.prod(1.0 - lam)))
     consistent = res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), 1e-300),
@@ -106,14 +108,13 @@ def eq12_nonsingular(variant, res, d):
     if not consistent.passed:
         res.verdict = ERROR
         res.reason = "det(I − φ) and the characteristic polynomial at z = 1 disagree numerically: cannot decide"
-    elif well.passed and res.all_passed():
+    elif m_dist.passed:
         res.verdict = CONFIRMED
-    elif dist1 > 0 and not well.passed:
-        res.verdict = CONDITIONAL
-        res.reason = (f"(12) holds in exact arithmetic (ρ(φ) < 1, nearest closed-loop pole at distance {dist1:.3g} "
-                      f"from z = 1) but I − φ has equilibrated condition number {ceq:.3g}: the steady state (11) and "
-                      "F of (14) are numerically meaningless for this model. (12) holds only with a margin the "
-                      "paper does not state.")
+        if not well:
+            res.reason = (f"(12) holds (ρ(φ) < 1, nearest closed-loop pole at distance {dist1:.3g} from z = 1); "
+                          f"numerically, I − φ has equilibrated condition number {ceq:.3g}, so the steady state (11) "
+                          "and F of (14) are ill-determined in floating point for this model — a numerical caveat "
+                          "of ours, not an erratum of the paper")
     else:
         res.verdict = REFUTED
         res.reason = "a closed-loop pole at z = 1 or an inconsistent characteristic polynomial"

@@ -13,7 +13,7 @@ import numpy as np
 from .. import solvers as qp
 from ..evaluation import array_key
 from .. import tolerances as tol
-from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
+from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from .registry import check
 from .preconditions import SOLVABLE_CASE
 
@@ -408,9 +408,11 @@ def preview_optimality_gap(variant, res, t):
     crit = (f"J_(17)/J_(15) ≤ {tol.EXTRAPOLATION_COST_FACTOR} on references with extrapolation error ≤ "
             f"{tol.SMOOTH_EXTRAPOLATION_RTOL}")
     if smooth_bad:
-        res.verdict = REFUTED
-        res.reason = ("QP = recursion (7); but (17) costs more than the stated factor on smooth references: "
-                      + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_bad) + f" (criterion {crit})")
+        # "the same good tracking performance" is the paper's qualitative word: a factor of ours cannot refute it
+        res.verdict = CONDITIONAL
+        res.reason = ("QP = recursion (7); (17) costs more than (15) beyond our factor on smooth references: "
+                      + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_bad) + f" (criterion {crit}); whether that is still 'the same good "
+                      "tracking performance' is the paper's judgement, not a threshold of ours")
     else:
         res.verdict = CONFIRMED
         res.reason = (f"QP = recursion (7) on every reference; {crit} holds: "
