@@ -657,7 +657,7 @@ def _rank_F(F, scale: float | None = None) -> tuple[int, np.ndarray, float]:
 
     A threshold relative to σ_max(F) alone cannot detect a rank deficiency of a 1×1 (or any
     min(r, m) = 1) F: F ≈ 1e-17 would count as rank 1. ``scale`` is the size F would have without
-    cancellation, ‖|C_r|·|(I − A + B Kx)⁻¹B|‖₂ (entrywise absolute values; see :func:`regulator`).
+    cancellation, ‖|C_r|·|(I − A + B Kx)⁻¹|·|B|‖₂ (entrywise absolute values; see :func:`regulator`).
     """
     s = np.linalg.svd(F, compute_uv=False)
     ref = max(float(s[0]) if s.size else 0.0, 0.0 if scale is None else float(scale))
@@ -678,7 +678,7 @@ def steady_state_inverse(F, *, case: str, scale: float | None = None) -> np.ndar
     exactly when (A, B, C_r) has an invariant zero at z = 1.
 
     ``scale`` (optional) is the norm F would have without cancellation,
-    ‖|C_r|·|(I − A + B Kx)⁻¹B|‖₂; :func:`design` passes it. Without it the rank test is relative
+    ‖|C_r|·|(I − A + B Kx)⁻¹|·|B|‖₂; :func:`design` passes it. Without it the rank test is relative
     to σ_max(F) only, which cannot see a rank deficiency when min(r, m) = 1.
 
     Raises
@@ -893,9 +893,9 @@ class Regulator:
     F: np.ndarray | None
     """F = C_r (I − φ)^-1 B of (14); None when I − φ is numerically singular"""
     F_scale: float
-    """‖|C_r|·|(I − φ)^-1 B|‖₂ (entrywise absolute values): the size F = C_r (I − φ)^-1 B would have without
-    cancellation (reference of the rank test). Unlike ‖C_r‖₂·‖(I − φ)^-1 B‖₂ it does not change under a
-    diagonal change of state units (C_r S⁻¹ and S (I − φ)^-1 B), as F itself does not."""
+    """‖|C_r|·|(I − φ)^-1|·|B|‖₂ (entrywise absolute values): the size F = C_r (I − φ)^-1 B would have without
+    cancellation in any of its products (reference of the rank test). Unlike ‖C_r‖₂·‖(I − φ)^-1 B‖₂ it does not
+    change under a diagonal change of state units (C_r S⁻¹, S (I − φ)^-1 S⁻¹, S B), as F itself does not."""
     steady_state_error: Exception | None = None
     dare: "DARESolution | None" = None
     """provenance and certificates of P (:func:`solve_dare_certified`)"""
@@ -938,7 +938,7 @@ def regulator(problem: TrackingProblem) -> Regulator:
     X = np.linalg.solve(I_minus_phi, B)
     F = problem.Cr @ X
     # the norm F would have without cancellation: an invariant zero at z = 1 makes F ≈ 0 relative to it
-    F_scale = float(np.linalg.norm(np.abs(problem.Cr) @ np.abs(X), 2))
+    F_scale = float(np.linalg.norm(np.abs(problem.Cr) @ np.abs(np.linalg.inv(I_minus_phi)) @ np.abs(B), 2))
     for arr in (I_minus_phi, F):
         arr.setflags(write=False)
     return Regulator(problem=problem, P=P, Kx=Kx, KQ=KQ, phi=phi, spectral_radius=rho, I_minus_phi=I_minus_phi,
