@@ -279,3 +279,16 @@ def test_centered_qp_where_the_law_never_uses_its_input():
                       x0=np.zeros(6), r_const=np.zeros(1), horizon=60, references={})
     res = run_checks(at_rest, only=["ih_vs_centered_qp"])[0]
     assert res.verdict == NOT_APPLICABLE and "x_0 = x∞" in res.reason
+
+
+def test_check_command_exits_0_on_paper_level_refutations_only(capsys):
+    """`lqt-verify check`: a refuted wording finding (φ 'nilpotent', C for C_r in (9)) is about the paper, not the
+    model: exit 0; a refuted claim about the model (rank F at a zero at z = 1) gives exit 1."""
+    from lqt_verify import cli
+
+    code = cli.main(["check", "--variant", "cartpole", "--only", "phi_nilpotent", "eq9_KQ_notation"])
+    out = capsys.readouterr().out
+    assert "refuted" in out and code == EXIT_OK, out
+    code = cli.main(["check", "--variant", "washout-mimo", "--only", "rank_F"])
+    out = capsys.readouterr().out
+    assert "refuted" in out and code == EXIT_FAILED, out
