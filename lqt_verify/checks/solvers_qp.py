@@ -144,6 +144,7 @@ def ih_vs_centered_qp(variant, res, t):
     u_nat = float(np.linalg.norm(t.Kx, np.inf) * np.max(np.abs(dx0)) + np.max(np.abs(u_inf))
                   + np.max(np.abs(dx0)) / max(np.linalg.norm(p.B, np.inf), np.finfo(float).tiny))
     usc = max(ag.scale, agc.scale, u_nat, np.finfo(float).tiny)
+    res.measure("u-scale = max(max|u_(15)|, ‖Kx‖∞‖δx0‖∞ + ‖u∞‖∞ + ‖δx0‖∞/‖B‖∞)", usc, relation="info")
     du_eq = np.asarray(ag.du_early) * ag.scale / usc
     du_c = np.asarray(agc.du_early) * agc.scale / usc
     J_formula = 0.5 * float(dx0 @ t.P @ dx0)
@@ -152,13 +153,13 @@ def ih_vs_centered_qp(variant, res, t):
                  "the LQR about the steady state it converges to. ")
     agree = []  # QP vs law (15): only these can refute the claim
     if capped:
-        res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)", du_eq[-1],
+        res.measure(f"max_k<{_EARLY} |Δu_k| / u-scale at N = {hs[-1]} (terminal x_N = x∞)", du_eq[-1],
                     relation="info", note=f"horizon capped at {hs[-1]}: ρ = "
                     f"{t.certificates.spectral_radius:.6g} too close to 1 for ρ^N ≤ 1e-9")
     else:
-        agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {hs[-1]} (terminal x_N = x∞)",
+        agree.append(res.measure(f"max_k<{_EARLY} |Δu_k| / u-scale at N = {hs[-1]} (terminal x_N = x∞)",
                                  du_eq[-1], tol.QP_RTOL))
-    agree.append(res.measure(f"max_k<{_EARLY} |Δu_k|/max|u| at N = {Nc} (terminal cost P)", du_c[0],
+    agree.append(res.measure(f"max_k<{_EARLY} |Δu_k| / u-scale at N = {Nc} (terminal cost P)", du_c[0],
                              tol.QP_RTOL, note="P is the infinite-horizon cost-to-go: exact for every N"))
     m_value = res.measure("|J_QP(terminal P) − ½δx0ᵀPδx0| / max(½δx0ᵀPδx0, tiny)",
                           abs(qc.cost - J_formula) / max(abs(J_formula), np.finfo(float).tiny), tol.QP_RTOL,
@@ -186,18 +187,18 @@ def ih_vs_centered_qp(variant, res, t):
     else:
         res.verdict = CONFIRMED
         res.reason = note_case + (
-            f"centered QP = law (15): early max|Δu|/max|u| falls {du_eq[0]:.2e} → {du_eq[-1]:.2e} "
+            f"centered QP = law (15): early max|Δu| / u-scale falls {du_eq[0]:.2e} → {du_eq[-1]:.2e} "
             f"over N = {hs[0]} … {hs[-1]}; with terminal cost P it is {du_c[0]:.2e} at N = {Nc}")
     _confirm_or_error(res)
     prof = np.maximum(np.asarray(ag.du_profile) * ag.scale / usc, 1e-18)
     res.details["plots"] = [{
-        "title": f"|u_QP,k − u_(15),k| / max|u|, N = {hs[-1]} (terminal x_N = x∞; zeros drawn at 1e-18)",
+        "title": f"|u_QP,k − u_(15),k| / u-scale, N = {hs[-1]} (terminal x_N = x∞; zeros drawn at 1e-18)",
         "kind": "semilogy", "x": list(range(len(prof))), "series": {"|Δu_k|": prof.tolist()},
         "xlabel": "k", "ylabel": "relative |Δu_k|"}]
     rows = [[N, float(d), "x_N = x∞", *_qp_row(r)] for N, d, r in zip(ag.horizons, du_eq, ag.results)]
     rows.append([Nc, float(du_c[0]), "terminal P", *_qp_row(qc)])
     res.details["tables"] = [{"title": "Centered QP (Clarabel) vs law (15)",
-                              "columns": ["N", f"max_k<{_EARLY} |Δu|/max|u|", "terminal", "status", "iterations",
+                              "columns": ["N", f"max_k<{_EARLY} |Δu| / u-scale", "terminal", "status", "iterations",
                                           "compile s", "solve s"], "rows": rows}]
     return res
 
@@ -321,10 +322,10 @@ def literal_cost_8_finite(variant, res, t):
     scale = (np.linalg.norm(p.Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) ** 2
              + np.linalg.norm(p.R, 2) * float(np.linalg.norm(u_inf)) ** 2 + abs(float(ell[0])))
     scale = max(float(scale), np.finfo(float).tiny)
-    Jc = float(np.sum(ell[:-1]))  # the last summand (driven by the held r_(K+1)) is graded, not summed
-    last = float(abs(ell[-2]))
+    Jc = float(np.sum(ell))  # a constant reference: holding r_(K+1) := r_K is exact, every summand counts
+    last = float(abs(ell[-1]))
     tail = last * rho / (1 - rho) if rho < 1 else float("inf")
-    res.measure(f"|ℓ_K| / scale: summand of (8) along (15) at K = {K - 1}", last / scale, tol.ROUNDOFF_RTOL,
+    res.measure(f"|ℓ_K| / scale: summand of (8) along (15) at k = {K - 1}", last / scale, tol.ROUNDOFF_RTOL,
                 note="must vanish for a finite sum (it tends to ½e∞ᵀQ2e∞)")
     res.measure("geometric tail bound |ℓ_K|·ρ/(1 − ρ) / (|J_c| + scale)", tail / (abs(Jc) + scale), tol.ROUNDOFF_RTOL,
                 note=f"ρ(φ) = {rho:.6g}: the neglected rest of the sum")
