@@ -8,7 +8,8 @@ Sub-commands::
 
 Exit codes:
 
-* ``check``: 0 when no check is ``refuted`` or ``error``, 1 when one is;
+* ``check``: 1 when a claim about this model is ``refuted`` or a check is ``error``, else 0 (``conditional``,
+  ``not-reproducible`` and paper-level findings -- notation and typos, model-independent -- leave it at 0);
 * ``report``: 0 when every report was written and no check is ``error`` -- a refutation is a
   result the report records, so it exits 0 --, 1 when a check is ``error`` or a model failed as
   a whole;
@@ -61,8 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("variants", help="list the built-in model variants")
 
     pc = sub.add_parser("check", help="run the checks on one model and print the verdicts",
-                        description="Run the checks on one model. Exit 0 when no check is refuted or error, "
-                                    "1 when one is, 2 for bad input.")
+                        description="Run the checks on one model. Exit 1 when a claim about this model is "
+                                    "refuted or a check is error (paper-level wording findings, conditional and "
+                                    "not-reproducible verdicts do not count), 0 otherwise, 2 for bad input.")
     src = pc.add_mutually_exclusive_group(required=True)
     src.add_argument("--variant", metavar="NAME", help="a built-in variant (see `lqt-verify variants`)")
     src.add_argument("--model", metavar="FILE", help="a model file (.toml, .npz or .mat)")
