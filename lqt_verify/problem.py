@@ -26,6 +26,7 @@ from . import _validate as v
 from . import tolerances as tol
 from .errors import (
     NotDetectableError,
+    NotFiniteError,
     NotStabilizableError,
     ShapeError,
     UnitCircleUnobservableError,
@@ -310,11 +311,16 @@ class TrackingProblem:
         # derived objects of (4), (5) and the reference state map; solve instead of inv
         # Cr^T (Cr Cr^T)^{-1} from the QR factorization Cr^T = U T (cond T = cond Cr, not its square):
         # Cr_pinv = U T^{-T}, and the projector (4) is I − U Uᵀ
-        U, T = np.linalg.qr(Cr.T)
-        Cr_pinv = U @ np.linalg.solve(T.T, np.eye(r))
-        Cbar = np.eye(n) - U @ U.T  # (4)
-        Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
-        Q = 0.5 * (Q + Q.T)
+        with np.errstate(over="ignore", invalid="ignore"):
+            U, T = np.linalg.qr(Cr.T)
+            Cr_pinv = U @ np.linalg.solve(T.T, np.eye(r))
+            Cbar = np.eye(n) - U @ U.T  # (4)
+            Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
+            Q = 0.5 * (Q + Q.T)
+        if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(Cr_pinv))):
+            raise NotFiniteError(
+                "Q = C̄ᵀQ1C̄ + CrᵀQ2Cr of (5): expected finite entries, found an overflow (‖Q2‖ = "
+                f"{np.linalg.norm(Q2):.3g}, ‖Cr‖ = {np.linalg.norm(Cr):.3g}): rescale the weights or the units")
 
         # Structure tests of Section II/III on the balanced system (unit- and weight-invariant, see
         # system_balance): PBH at the eigenvalues of A, plus the staircase for defective modes PBH can miss.
