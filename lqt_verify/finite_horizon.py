@@ -63,10 +63,14 @@ class FiniteHorizonSolution:
     """None, or ‖B V₂‖₂/‖B‖₂ when the inputs were reduced to range(Bᵀ) (see :func:`finite_horizon`)"""
     note: str = ""
     """how the result was computed, in words (which steps were exact, the certificate, any reduction)"""
+    condition_G: float | None = None
+    """max over the evaluated steps of cond₂(G_k), G_k = R + BᵀP_{k+1}B (of the reduced inputs, if reduced;
+    from the factor R_u in square-root form): u_k is determined by the data to about cond₂(G_k)·eps relative
+    in the directions G_k weighs least (a flat cost valley), whatever the method"""
 
 
-def _check_gain_matrix(G, k: int, P_next, P_prev=None) -> None:
-    """Raise a typed error when G_k = R + BᵀP_{k+1}B is non-finite or has cond₂ > MAX_CONDITION.
+def _check_gain_matrix(G, k: int, P_next, P_prev=None) -> float:
+    """cond₂(G_k) of G_k = R + BᵀP_{k+1}B; a typed error when G_k is non-finite or cond₂ > MAX_CONDITION.
 
     ``P_next`` is P_{k+1}, ``P_prev`` is P_{k+2} (the last one computed before it, None at k = N − 1).
     """
@@ -78,15 +82,16 @@ def _check_gain_matrix(G, k: int, P_next, P_prev=None) -> None:
             matrix=f"P_{k + 1}", index=k + 1)
     w = np.linalg.eigvalsh(G)
     cond = float(w[-1] / w[0]) if w[0] > 0 else float("inf")
-    if not cond <= tol.MAX_CONDITION:
-        raise IllConditionedError(
-            f"finite_horizon: {_G_NAME} at k = {k} (m × m, symmetric positive definite in exact arithmetic) "
-            f"has condition number {cond:.3g} > {tol.MAX_CONDITION:.0e} (eigenvalues {w[0]:.3g} … {w[-1]:.3g}): "
-            "R is lost in rounding against BᵀP_{k+1}B in a direction of the inputs that BᵀP_{k+1}B does not "
-            "weigh, so the recursion (7), which solves with G_k, cannot give u_k to working precision (the QP "
-            "(5) itself may still be well posed: method='square-root' and a KKT/QP solve, e.g. lqt_verify.ocp, do "
-            "not form G_k)",
-            matrix=_G_NAME, condition=cond, index=k)
+    if cond <= tol.MAX_CONDITION:
+        return cond
+    raise IllConditionedError(
+        f"finite_horizon: {_G_NAME} at k = {k} (m × m, symmetric positive definite in exact arithmetic) "
+        f"has condition number {cond:.3g} > {tol.MAX_CONDITION:.0e} (eigenvalues {w[0]:.3g} … {w[-1]:.3g}): "
+        "R is lost in rounding against BᵀP_{k+1}B in a direction of the inputs that BᵀP_{k+1}B does not "
+        "weigh, so the recursion (7), which solves with G_k, cannot give u_k to working precision (the QP "
+        "(5) itself may still be well posed: method='square-root' and a KKT/QP solve, e.g. lqt_verify.ocp, do "
+        "not form G_k)",
+        matrix=_G_NAME, condition=cond, index=k)
 
 
 def _largest_finite(M) -> float:
@@ -123,6 +128,56 @@ def _newton_correction(A, B, Q, R, Pk) -> float:
     val = max(float(np.linalg.norm(D) / max(np.linalg.norm(Pk), tiny)),
               float(np.linalg.norm(dK) / max(np.linalg.norm(K), tiny)))
     return val if np.isfinite(val) else float("inf")
+
+
+def _transient_sum(phi, *, max_power: int = 4096) -> float:
+    """An upper bound of :math:`\\sum_{j \\ge 0} \\|\\varphi^j\\|_2` (inf if none is found within ``max_power`` powers).
+
+    With :math:`S_L = \\sum_{j<L} \\|\\varphi^j\\|` and the first L with :math:`\\|\\varphi^L\\| <= 1/2`,
+    :math:`\\sum_j \\|\\varphi^j\\| <= S_L / (1 - \\|\\varphi^L\\|)` (submultiplicativity).
+    """
+    n = phi.shape[0]
+    M = np.eye(n)
+    S = 0.0
+    for _ in range(max_power):
+        nrm = float(np.linalg.norm(M, 2))
+        if nrm <= 0.5 and S > 0:
+            return S / (1.0 - nrm)
+        S += nrm
+        M = M @ phi
+        if not np.isfinite(S):
+            break
+    return float("inf")
+
+
+def _lti_filter(phi, drive, x0, S) -> tuple[np.ndarray, str]:
+    """x_0 … x_K of :math:`x_{k+1} = \\varphi x_k + d_k` by :func:`lqt_verify.simulation.propagate`, certified.
+
+    With the residual :math:`r_k = \\varphi x_k + d_k - x_{k+1}` of the computed states, the error is
+    :math:`e_{k+1} = \\varphi e_k + r_k`, so :math:`\\max_k \\|e_k\\| \\le S \\max_k \\|r_k\\|` with
+    :math:`S \\ge \\sum_j \\|\\varphi^j\\|` (:func:`_transient_sum`). The states are accepted when this bound is
+    <= FH_FILTER_RTOL·max_k‖x_k‖. If not (the complex Schur basis of a strongly non-normal φ), the residual is
+    propagated as a correction (fixed-precision iterative refinement, at most two steps); if the bound is still
+    above, the recursion is evaluated step by step. Returns the states and a description of what was needed.
+    """
+    from .simulation import propagate
+
+    x = propagate(phi, drive, x0)
+    zero = np.zeros_like(np.asarray(x0, dtype=float))
+    bound = float("inf")
+    for it in range(3):
+        r = x[:-1] @ phi.T + drive - x[1:]
+        size = float(np.max(np.linalg.norm(x, axis=1)))
+        bound = S * float(np.max(np.linalg.norm(r, axis=1))) / max(size, np.finfo(float).tiny) if r.size else 0.0
+        if bound <= tol.FH_FILTER_RTOL:
+            return x, ("" if it == 0 else f"{it} refinement step{'s' if it > 1 else ''}, error bound {bound:.1e}")
+        if it < 2:
+            x = x + propagate(phi, r, zero)
+    x = np.empty_like(x)
+    x[0] = x0
+    for k in range(drive.shape[0]):
+        x[k + 1] = phi @ x[k] + drive[k]
+    return x, f"step by step (Schur/lfilter error bound {bound:.1e} after 2 refinements)"
 
 
 def _input_reduction(problem: TrackingProblem):
@@ -175,13 +230,14 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
     measured_at = None
     next_cert = -1  # k at which the next Newton certificate may be tried (after the cheap pre-test)
     gap = _FIRST_RETRY_GAP
+    cond_G = 0.0
     nQ = float(np.linalg.norm(Q))
     k = N - 1
     while k >= 0:
         Pk1 = P[k + 1]
         BtP = BT @ Pk1
         G = R + BtP @ B
-        _check_gain_matrix(G, k, Pk1, P[k + 2] if k + 2 <= N else None)
+        cond_G = max(cond_G, _check_gain_matrix(G, k, Pk1, P[k + 2] if k + 2 <= N else None))
         # one solve with G (m × m, positive definite) for K_{x_k} and G⁻¹BᵀSR_{k+1}
         sol = np.linalg.solve(G, np.column_stack([BtP @ A, BT @ SR[k + 1]]))
         K[k] = sol[:, :n]
@@ -205,20 +261,20 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
                 next_cert = k - gap
                 gap *= 2
         k -= 1
+    how_sr = how_x = ""
     if kc is not None and kc > 0:
-        from .simulation import propagate
-
         Pc = P[kc]
         BtP = BT @ Pc
         G = R + BtP @ B
-        _check_gain_matrix(G, kc - 1, Pc)
+        cond_G = max(cond_G, _check_gain_matrix(G, kc - 1, Pc))
         Kc = np.linalg.solve(G, BtP @ A)
         RB = np.linalg.solve(G, BT)  # RB of (7) = G⁻¹Bᵀ
         phic = A - B @ Kc
         P[:kc] = Pc
         K[:kc] = Kc
         # SR_k = Q x̃_k + φᵀ SR_{k+1} for k < kc: a time-invariant filter over reversed time j = kc − k
-        s = propagate(phic.T, Qxt[kc - 1::-1], SR[kc])
+        S_phi = _transient_sum(phic)
+        s, how_sr = _lti_filter(phic.T, Qxt[kc - 1::-1], SR[kc], S_phi)
         SR[:kc + 1] = s[::-1]
         vff[:kc] = SR[1:kc + 1] @ RB.T
     x = np.empty((N + 1, n))
@@ -227,13 +283,15 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
     k0 = 0
     if kc is not None and kc > 0:
         # x_{k+1} = (A − B K_c) x_k + B v_k for k < kc: the same compiled propagation as simulate
-        x[:kc + 1] = propagate(phic, vff[:kc] @ BT, x0)
+        x[:kc + 1], how_x = _lti_filter(phic, vff[:kc] @ BT, x0, S_phi)
         u[:kc] = -x[:kc] @ Kc.T + vff[:kc]
         k0 = kc
     for k in range(k0, N):
         u[k] = -K[k] @ x[k] + vff[k]
         x[k + 1] = A @ x[k] + B @ u[k]
-    return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=kc, measure=measure, measured_at=measured_at)
+    filters = "; ".join(f"{name} filter: {how}" for name, how in (("adjoint", how_sr), ("closed-loop", how_x)) if how)
+    return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=kc, measure=measure, measured_at=measured_at, cond_G=cond_G,
+                filters=filters)
 
 
 def _sorted_r(M) -> np.ndarray:
@@ -275,6 +333,7 @@ def _solve_square_root(problem, ref, x0):
     vff = np.empty((N, m))
     Q = problem.Q
     S, w = SQ, wQ[N]
+    cond_G = 0.0
     P[N] = Q
     SR[N] = Q @ problem.reference_state(ref[N:N + 1])[0]
     for k in range(N - 1, -1, -1):
@@ -291,6 +350,8 @@ def _solve_square_root(problem, ref, x0):
             raise RecursionDivergedError(
                 f"finite_horizon (square-root form): the factor R_u of G_{k} = R_uᵀR_u is singular or not finite "
                 f"at k = {k} (|diag| {d.min():.3g} … {d.max():.3g})", matrix=f"G_{k}", index=k)
+        sv = np.linalg.svd(Ru, compute_uv=False)
+        cond_G = max(cond_G, float((sv[0] / sv[-1]) ** 2))
         sol = solve_triangular(Ru, F[:m, m:])
         K[k] = sol[:, :n]
         vff[k] = sol[:, n]
@@ -315,7 +376,7 @@ def _solve_square_root(problem, ref, x0):
     for k in range(N):
         u[k] = -K[k] @ x[k] + vff[k]
         x[k + 1] = A @ x[k] + B @ u[k]
-    return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=None, measure=None, measured_at=None)
+    return dict(x=x, u=u, P=P, SR=SR, K=K, v=vff, kc=None, measure=None, measured_at=None, cond_G=cond_G)
 
 
 def _square_root(problem, ref, x0):
@@ -444,8 +505,8 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
         used = "converged"
         note = (f"exact recursion (7) for k = {kc} … {N - 1}; P_{kc} certified converged "
                 f"(Newton correction: max(‖Δ‖/‖P‖, ‖δK‖/‖K‖) = {meas:.2e} <= {tol.FH_CONVERGED_RTOL:.0e}); constant "
-                f"gains and "
-                f"time-invariant filters (Schur + lfilter) for k = 0 … {kc - 1}")
+                f"gains and time-invariant filters (Schur + lfilter, error-bounded) for k = 0 … {kc - 1}"
+                + (f" ({out['filters']})" if out.get("filters") else ""))
     else:
         used = "square-root" if (method == "square-root" or fallback is not None) else "exact"
         if used == "square-root":
@@ -468,4 +529,5 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
                  f"‖B V₂‖/‖B‖ = {leak:.1e}) because {_G_NAME} was near-singular")
     return FiniteHorizonSolution(x=x, u=u, P=P, SR=SR, Kx=K, v=vff, reference=ref,
                                  cost=tracking_cost(problem, x, u, ref), method=used, converged_index=kc,
-                                 convergence_measure=meas, input_reduction=leak, note=note)
+                                 convergence_measure=meas, input_reduction=leak, note=note,
+                                 condition_G=out["cond_G"])

@@ -168,3 +168,8 @@ FH_AGREEMENT_RTOL = 1e-12
 #: (measured by how far the exact recursion itself is from the independent KKT solve, d_KKT). "auto" vs "exact" is
 #: then held to max(FH_AGREEMENT_RTOL, FH_ROUNDING_FACTOR·max(cond(G)·EPS, d_KKT))
 FH_ROUNDING_FACTOR = 10.0
+#: the time-invariant filters of finite_horizon (simulation.propagate, Schur + lfilter) are accepted when the error
+#: bound max_k‖e_k‖ <= Σ_j‖φ^j‖·max_k‖r_k‖ from their residual r_k = φx_k + d_k − x_{k+1} is at most this times
+#: max_k‖x_k‖ (the Schur basis of a strongly non-normal φ can leave a 1e-9 error: then the result is refined by
+#: propagating the residual, or computed step by step)
+FH_FILTER_RTOL = 1e-13
