@@ -330,3 +330,46 @@ def test_auto_equals_exact_on_random_problems(case):
         assert tol.rel_diff(fast.x, x) <= tol.rel_diff(exact.x, x) + bound
 
     run()
+
+
+def test_strongly_non_normal_closed_loop_filters_are_error_bounded():
+    """A system of issue 10's campaign (states in mixed units, R = 3e-8): φ = A − BK has eigenvalues <= 0.36 but
+    ‖φ‖ ≈ 7e4, so the complex-Schur propagation alone leaves ~1e-9 in x. The filters' error bound
+    (Σ‖φ^j‖·max‖residual‖) rejects that; the refined / step-by-step result equals method="exact" and the KKT
+    solve to FH_AGREEMENT_RTOL."""
+    from lqt_verify import TrackingProblem
+    from lqt_verify.simulation import propagate
+
+    A = [[2.991309728008042, -4.765564079557985e-05, 1.0764071746485264, 7.26062977635042e-06, -0.00021592447054397785],
+         [68026.56756768184, -0.5482413798991277, 20206.257690738516, 0.268153348640089, -4.441803953657956],
+         [-2.0995713307949466, 3.513072080028312e-05, -1.1605399758458848, 7.977881429916544e-06, 0.0001595228880479892],
+         [-986.6511848295435, -0.43319871288996, -12839.277222888399, 0.6953944092791016, -2.7128960959840085],
+         [3050.541439535605, -0.12453621319615361, -155.07709418257153, 0.13807059118437276, -0.9304732233303408]]
+    B = [[-0.0016484755576674924], [-2.58929654236122], [-0.0018364465913990689], [1.8011385306097518],
+         [4.585680474448975]]
+    Cr = [[72.58963295007699, 0.001995528178903224, -20.069262603870197, 0.0006520359791252258, -0.00465826588197426],
+          [-22.7922951335994, -0.0008000138221311573, -34.70031710999246, -0.002183892728348273, 0.0047298636559956805],
+          [4.484795375490301, -0.0011846592989052274, 8.890977529875359, -0.00025533235823570015, 0.004053900654649893]]
+    Q2 = [[99.75468058421195, -73.4460475722264, -27.443801413464143],
+          [-73.4460475722264, 136.82635232273418, 33.107060621318105],
+          [-27.443801413464143, 33.107060621318105, 19.25659413614782]]
+    p = TrackingProblem(A=A, B=B, Cr=Cr, Q1=np.zeros(5), Q2=Q2, R=[2.9469388022412206e-08])
+    rng = np.random.default_rng(4)
+    N = 288
+    ref, x0 = 0.1 * np.cumsum(rng.standard_normal((N + 1, 3)), axis=0), rng.standard_normal(5)
+    fast = finite_horizon(p, ref, x0)
+    exact = finite_horizon(p, ref, x0, method="exact")
+    kc = fast.converged_index
+    assert fast.method == "converged" and kc > 0
+    # the unchecked Schur/lfilter propagation of the constant-gain closed loop is off by far more than round-off
+    phi = p.A - p.B @ fast.Kx[0]
+    raw = propagate(phi, fast.v[:kc] @ p.B.T, x0)
+    d_raw = tol.rel_diff(raw, exact.x[:kc + 1])
+    assert "refinement" in fast.note or "step by step (Schur" in fast.note, fast.note
+    x, u, _ = kkt_solution(p, ref, x0)
+    d = {"x vs exact": tol.rel_diff(fast.x, exact.x), "u vs exact": tol.rel_diff(fast.u, exact.u),
+         "x vs KKT": tol.rel_diff(fast.x, x), "u vs KKT": tol.rel_diff(fast.u, u)}
+    print(f"non-normal φ (‖φ‖ = {np.linalg.norm(phi, 2):.1e}): unchecked propagate x vs exact {d_raw:.1e}; "
+          + ", ".join(f"{k} {v:.1e}" for k, v in d.items()) + f"; {fast.note}")
+    assert d_raw > 100 * tol.FH_AGREEMENT_RTOL
+    assert max(d.values()) <= tol.FH_AGREEMENT_RTOL
