@@ -158,8 +158,9 @@ class DARESolution:
     P: np.ndarray
     solver: str
     """``"scipy"`` (:func:`scipy.linalg.solve_discrete_are`), ``"slycot"`` (SLICOT SB02OD), and only when
-    both failed ``"slycot-sg02ad"`` (SLICOT SG02AD) or ``"hewer"`` (Hewer's iteration from a stabilizing
-    gain, :func:`_hewer_dare`)"""
+    both failed ``"slycot-sg02ad"`` (SLICOT SG02AD), ``"scipy-unbalanced"`` / ``"slycot-sg02ad-unbalanced"``
+    (the same on the user's coordinates) or ``"hewer"`` (Hewer's iteration from a stabilizing gain,
+    :func:`_hewer_dare`)"""
     refinement_steps: int
     """Newton (Kleinman–Hewer) steps applied to the solver's P"""
     residual: float
@@ -326,7 +327,7 @@ def _slycot_sg02ad(A, B, Q, R):
 
 
 _SOLVERS = {"scipy": _scipy_dare, "slycot": _slycot_dare, "slycot-sg02ad": _slycot_sg02ad}
-_ORDER = ("scipy", "slycot", "slycot-sg02ad", "hewer")
+_ORDER = ("scipy", "slycot", "slycot-sg02ad", "scipy-unbalanced", "slycot-sg02ad-unbalanced", "hewer")
 
 
 def _try_solver(name, A, B, Q, R):
@@ -384,8 +385,9 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
     3. It is accepted when its relative residual is at most :func:`dare_residual_tolerance` (a
        tolerance scaled by cond(R + BᵀPB), not one fixed number) and ρ(A − B K_x) ≤ 1 − STABILITY_MARGIN;
        otherwise the other solver's P is refined and judged the same way.
-    3b. When both fail, SLICOT SG02AD and then Hewer's iteration from a stabilizing gain
-        (:func:`_hewer_dare`) are tried the same way.
+    3b. When both fail, SLICOT SG02AD, then scipy and SG02AD on the unbalanced data (the balancing can
+        also push a pencil eigenvalue toward the unit circle: measured once in 3000 campaign systems), then
+        Hewer's iteration from a stabilizing gain (:func:`_hewer_dare`) are tried the same way.
     4. The accepted P is cross-checked against another solver's unrefined, stabilizing P:
        ‖ΔP‖ ≲ κ·(‖res‖ + ‖res_other‖) with κ = :func:`stein_condition` (first-order perturbation of (9)).
 
@@ -412,6 +414,9 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
     for name in _ORDER:
         if name == "slycot-sg02ad":  # third, only when both failed
             raw[name] = _try_solver(name, A, B, Q, R)
+        if name.endswith("-unbalanced"):  # the user's coordinates: balancing can also hurt a solver
+            P_user, err_user = _try_solver(name.removesuffix("-unbalanced"), A0, B0, Q0, R0_)
+            raw[name] = (None, f"{name}: {err_user}") if P_user is None else (P_user * d[:, None] * d[None, :], None)
         if name == "hewer":  # last: Hewer's iteration from a stabilizing gain
             raw[name] = _hewer_dare(A, B, Q, R, raw)
         P0, err = raw[name]

@@ -301,7 +301,8 @@ def test_dare_all_solvers_fail_is_a_typed_error(monkeypatch):
 def test_certificates_record_dare_provenance_and_cross_check(p):
     """Every design says which solver made P, how many Newton steps, and the two-solver difference."""
     c = design(p).certificates
-    assert c.dare_solver in ("scipy", "slycot", "slycot-sg02ad", "hewer")
+    assert c.dare_solver in ("scipy", "slycot", "slycot-sg02ad", "scipy-unbalanced", "slycot-sg02ad-unbalanced",
+                             "hewer")
     assert 0 <= c.dare_refinement_steps <= 8
     assert c.dare_residual <= c.dare_residual_tol <= tol.DARE_RESIDUAL_RTOL
     assert np.isfinite(c.dare_cross_check), "both solvers work on well-posed data"
