@@ -592,8 +592,12 @@ def state_feedback_gain(A, B, R, P) -> np.ndarray:
 def state_feedback_gain_paper_form(A, B, R, P) -> np.ndarray:
     """:math:`K_x = R^{-1} B^T P [I + B R^{-1} B^T P]^{-1} A`, literally as printed in (9)."""
     n = A.shape[0]
-    Rinv = np.linalg.inv(R)
-    return Rinv @ B.T @ P @ np.linalg.inv(np.eye(n) + B @ Rinv @ B.T @ P) @ A
+    try:
+        Rinv = np.linalg.inv(R)
+        return Rinv @ B.T @ P @ np.linalg.inv(np.eye(n) + B @ Rinv @ B.T @ P) @ A
+    except np.linalg.LinAlgError:
+        raise DAREError("Kx of (9) in the paper's form: R or I + B R⁻¹ Bᵀ P is singular (use state_feedback_gain)") \
+            from None
 
 
 def reference_gain(problem: TrackingProblem, P) -> np.ndarray:
@@ -612,9 +616,13 @@ def reference_gain(problem: TrackingProblem, P) -> np.ndarray:
 def reference_gain_paper_form(problem: TrackingProblem, P) -> np.ndarray:
     """:math:`K_Q = R^{-1} B^T [I + P B R^{-1} B^T]^{-1} Q C_r^T (C_r C_r^T)^{-1}` as printed in (9)."""
     B = problem.B
-    Rinv = np.linalg.inv(problem.R)
     n = problem.n
-    return Rinv @ B.T @ np.linalg.inv(np.eye(n) + P @ B @ Rinv @ B.T) @ problem.Q @ problem.Cr_pinv
+    try:
+        Rinv = np.linalg.inv(problem.R)
+        return Rinv @ B.T @ np.linalg.inv(np.eye(n) + P @ B @ Rinv @ B.T) @ problem.Q @ problem.Cr_pinv
+    except np.linalg.LinAlgError:
+        raise DAREError("KQ of (9) in the paper's form: R or I + P B R⁻¹ Bᵀ is singular (use reference_gain)") \
+            from None
 
 
 def equilibrated_condition(M) -> float:
@@ -721,7 +729,7 @@ class Certificates:
     """Numbers that certify a design: each is computed from the result, not taken on trust."""
 
     dare_residual: float
-    """relative DARE residual (:func:`dare_residual`)"""
+    """relative DARE residual (:func:`dare_residual`, in balanced coordinates: unit-invariant)"""
     spectral_radius: float
     """ρ(A − B·Kx)"""
     min_eig_P: float
@@ -827,8 +835,14 @@ def steady_state(tracker: Tracker, r_inf) -> tuple[np.ndarray, np.ndarray]:
 
     For r ≤ m, :math:`C_r x_\\infty = F M r_\\infty = r_\\infty`; for r > m the error is (23).
     """
+    from ._validate import as_array
+    from .errors import ShapeError
+
     p = tracker.problem
-    r_inf = np.asarray(r_inf, dtype=float).reshape(p.r)
+    r_inf = as_array("r_inf", r_inf, ndim=(0, 1, 2))
+    if r_inf.size != p.r:
+        raise ShapeError(f"r_inf: expected {p.r} value(s) (one per tracked output), found shape {r_inf.shape}")
+    r_inf = r_inf.reshape(p.r)
     x_inf = np.linalg.solve(np.eye(p.n) - tracker.phi, p.B @ (tracker.M @ r_inf))
     u_inf = -tracker.Kx @ x_inf + tracker.M @ r_inf
     return x_inf, u_inf
