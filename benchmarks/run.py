@@ -515,8 +515,8 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
     if r7 is not None:
         e7 = sN.entries["recursion_7"][Nf]
         rx = fh.get("recursion_7_exact", {}).get(Nf)
-        how = (f"P_k certified converged at k = {e7['fh_converged_index']} (‖Δ‖/‖P‖ = "
-               f"{e7['fh_convergence_measure']:.1e}), exact steps k >= that"
+        how = (f"P_k certified converged at k = {e7['fh_converged_index']} (Newton correction max(‖Δ‖/‖P‖, "
+               f"‖δK‖/‖K‖) = {e7['fh_convergence_measure']:.1e}), exact steps k >= that"
                if e7.get("fh_method") == "converged" else f"evaluated {e7.get('fh_method')} (no certificate)")
         targets.append({"name": f"finite_horizon <= {TARGET_FH_OVER_CLOSED:g}x closed form at N = {Nf} (quadrotor)",
                         "measured": r7, "limit": TARGET_FH_OVER_CLOSED, "passed": r7 <= TARGET_FH_OVER_CLOSED,

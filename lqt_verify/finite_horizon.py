@@ -166,9 +166,12 @@ def _lti_filter(phi, drive, x0, S) -> tuple[np.ndarray, str]:
     zero = np.zeros_like(np.asarray(x0, dtype=float))
     bound = float("inf")
     for it in range(3):
-        r = x[:-1] @ phi.T + drive - x[1:]
-        size = float(np.max(np.linalg.norm(x, axis=1)))
-        bound = S * float(np.max(np.linalg.norm(r, axis=1))) / max(size, np.finfo(float).tiny) if r.size else 0.0
+        r = x[:-1] @ phi.T
+        r += drive
+        r -= x[1:]
+        size = float(np.sqrt(np.max(np.einsum("ij,ij->i", x, x))))
+        rmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", r, r)))) if r.size else 0.0
+        bound = S * rmax / max(size, np.finfo(float).tiny)
         if bound <= tol.FH_FILTER_RTOL:
             return x, ("" if it == 0 else f"{it} refinement step{'s' if it > 1 else ''}, error bound {bound:.1e}")
         if it < 2:

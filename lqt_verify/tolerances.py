@@ -171,5 +171,6 @@ FH_ROUNDING_FACTOR = 10.0
 #: the time-invariant filters of finite_horizon (simulation.propagate, Schur + lfilter) are accepted when the error
 #: bound max_k‖e_k‖ <= Σ_j‖φ^j‖·max_k‖r_k‖ from their residual r_k = φx_k + d_k − x_{k+1} is at most this times
 #: max_k‖x_k‖ (the Schur basis of a strongly non-normal φ can leave a 1e-9 error: then the result is refined by
-#: propagating the residual, or computed step by step)
-FH_FILTER_RTOL = 1e-13
+#: propagating the residual, or computed step by step). Equal to FH_AGREEMENT_RTOL: a worst-case bound (Σ‖φ^j‖
+#: ≈ 150 on the quadrotor, whose measured filter error is 2e-14)
+FH_FILTER_RTOL = 1e-12
