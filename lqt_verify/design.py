@@ -443,8 +443,12 @@ def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESo
             continue
         kappa = stein_condition(phi)
         cross, cross_tol, err1 = _cross_check(A, B, Q, R, P, kappa, name, raw)
-        P = P / (d[:, None] * d[None, :])  # back to the user's coordinates: P = D⁻¹ P_b D⁻¹
-        P = 0.5 * (P + P.T)
+        with np.errstate(over="ignore", invalid="ignore"):
+            P = P / (d[:, None] * d[None, :])  # back to the user's coordinates: P = D⁻¹ P_b D⁻¹
+            P = 0.5 * P + 0.5 * P.T
+        if not np.all(np.isfinite(P)):
+            raise DAREError(f"DARE (9): P (from {name}, certified in balanced coordinates) overflows the "
+                            "floating-point range in the user's coordinates: rescale the weights or the state units")
         P.setflags(write=False)
         return DARESolution(P=P, solver=name, refinement_steps=steps, residual=res, residual_tol=tau,
                             residual_unrefined=res0, spectral_radius=rho, cond_gain=cond_W,
@@ -940,11 +944,28 @@ def regulator(problem: TrackingProblem) -> Regulator:
         See :func:`solve_dare`. A numerically singular I − φ (12) is not raised but recorded in
         ``Regulator.steady_state_error`` (``F`` is then None).
     """
+    from .errors import LQTError
+
+    try:
+        return _regulator(problem)
+    except LQTError:
+        raise
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError) as exc:
+        raise DAREError(f"regulator stage of (9)/(14): a numerical operation failed on valid input "
+                        f"({type(exc).__name__}: {exc}); ‖A‖ = {np.linalg.norm(problem.A):.3g}, ‖B‖ = "
+                        f"{np.linalg.norm(problem.B):.3g}, ‖Q‖ = {np.linalg.norm(problem.Q):.3g}, ‖R‖ = "
+                        f"{np.linalg.norm(problem.R):.3g}") from None
+
+
+def _regulator(problem: TrackingProblem) -> Regulator:
     A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
     sol = solve_dare_certified(A, B, Q, R)
     P = np.array(sol.P)
     Kx = state_feedback_gain(A, B, R, P)
     KQ = reference_gain(problem, P)
+    if not (np.all(np.isfinite(Kx)) and np.all(np.isfinite(KQ))):
+        raise DAREError("Kx, KQ of (9): expected finite gains, found an overflow (‖P‖ = "
+                        f"{np.linalg.norm(P):.3g}): rescale the weights or the state units")
     phi = A - B @ Kx
     rho = float(np.max(np.abs(np.linalg.eigvals(phi))))
     for arr in (P, Kx, KQ, phi):

@@ -201,7 +201,7 @@ def _sqrt_psd(M: np.ndarray) -> np.ndarray:
 
 def _factor_psd(M: np.ndarray) -> np.ndarray:
     """L with Lᵀ L = M (rows: √w_i v_iᵀ for the eigenvalues w_i > PSD_RTOL·max w)."""
-    w, V = np.linalg.eigh(0.5 * (M + M.T))
+    w, V = np.linalg.eigh(0.5 * M + 0.5 * M.T)
     top = float(np.max(np.abs(w))) if w.size else 0.0
     keep = w > tol.PSD_RTOL * top if top > 0 else np.zeros(w.shape, dtype=bool)
     return (V[:, keep] * np.sqrt(w[keep])).T
@@ -316,7 +316,7 @@ class TrackingProblem:
             Cr_pinv = U @ np.linalg.solve(T.T, np.eye(r))
             Cbar = np.eye(n) - U @ U.T  # (4)
             Q = Cbar.T @ Q1 @ Cbar + Cr.T @ Q2 @ Cr  # after (5)
-            Q = 0.5 * (Q + Q.T)
+            Q = 0.5 * Q + 0.5 * Q.T  # (not 0.5·(Q + Qᵀ): that overflows for entries near 1e308)
         if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(Cr_pinv))):
             raise NotFiniteError(
                 "Q = C̄ᵀQ1C̄ + CrᵀQ2Cr of (5): expected finite entries, found an overflow (‖Q2‖ = "
