@@ -6,6 +6,8 @@ One public function per object of the paper:
 function                      object                                      equation
 ============================  ==========================================  ========
 :func:`solve_dare`            P, the stabilizing DARE solution            (9)
+:func:`solve_dare_certified`  P with its provenance: two solvers, Newton  (9)
+                              refinement, conditioned residual test
 :func:`state_feedback_gain`   :math:`K_x`                                  (9)
 :func:`reference_gain`        :math:`K_Q`                                  (9)
 :func:`dc_gain`               :math:`F = C_r (I - A + B K_x)^{-1} B`       (14)
@@ -21,6 +23,12 @@ paper's :math:`R^{-1} B^T [I + P B R^{-1} B^T]^{-1}` (the two are equal by the p
 identity; the paper's example has :math:`R = 10^{-6} I`), and no explicit inverse is formed.
 The paper's algebraic forms are kept in :func:`state_feedback_gain_paper_form` and
 :func:`reference_gain_paper_form` so that tests can compare them with the stable ones.
+
+Units and conditioning: the DARE is solved, refined and judged in balanced coordinates
+(:func:`_balance_dare`), so a change of state units or a scaling of the cost changes the answer only
+by round-off; the gains are computed from the stacked square root [R^½; P^½B] of R + BᵀPB, whose
+condition number is the square root of that of R + BᵀPB. Every numerical failure on valid input is a
+typed :class:`~lqt_verify.errors.NumericalError`.
 """
 
 from __future__ import annotations
