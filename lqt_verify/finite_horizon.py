@@ -417,8 +417,10 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     k_c the gains are constant (P_k := P_{k_c}), the adjoint
     :math:`SR_k = Q\\tilde x_k + \\varphi^T SR_{k+1}` is a time-invariant filter over reversed time and the
     closed loop :math:`x_{k+1} = \\varphi x_k + B v_k` a time-invariant filter forward; both are evaluated by
-    :func:`lqt_verify.simulation.propagate` (complex Schur basis, :func:`scipy.signal.lfilter`). The steps
-    k >= k_c (near N) stay exact. Where P_k is not certified within N steps (short horizons, slow closed
+    :func:`lqt_verify.simulation.propagate` (complex Schur basis, :func:`scipy.signal.lfilter`), and each is
+    accepted only when its residual bounds its error, :math:`\\sum_j \\|\\varphi^j\\| \\max_k \\|r_k\\| \\le`
+    ``FH_FILTER_RTOL`` :math:`\\cdot \\max_k \\|x_k\\|` (otherwise refined by propagating the residual, or evaluated
+    step by step: a strongly non-normal φ). The steps k >= k_c (near N) stay exact. Where P_k is not certified within N steps (short horizons, slow closed
     loops) the exact recursion is used for every k; ``method``, ``converged_index``,
     ``convergence_measure`` and ``note`` of the result say which happened.
 
