@@ -16,6 +16,12 @@ from __future__ import annotations
 import os
 import sys
 
+# One BLAS thread: the suite solves thousands of small (n ≤ 30) problems, for which OpenBLAS's thread hand-off
+# costs far more than the arithmetic (measured on the 2-core CI machine under load: a small LAPACK call took
+# ~20 ms instead of ~20 µs). Must be set before numpy is first imported; a user's explicit setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 from hypothesis import HealthCheck, settings
 
 # the test modules import the shared strategies as ``from strategies import ...``; make that work
