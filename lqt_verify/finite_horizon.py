@@ -55,9 +55,9 @@ class FiniteHorizonSolution:
     converged_index: int | None = None
     """the k at which ‖P_k − P‖/‖P‖ <= ``convergence_tolerance`` was certified (None: never within N)"""
     convergence_measure: float | None = None
-    """the measured max(‖Δ‖_F/‖P_k‖_F, ‖δK‖_F/‖K_x‖_F) at ``converged_index`` (Δ: Newton correction of P_k
-    towards the DARE solution P, δK = G⁻¹BᵀΔφ the gain change it implies), or the last measured value when not
-    certified (None: never measured)"""
+    """the measured max(‖Δ‖_F/‖P_k‖_F, ‖δK‖_F/‖K_x‖_F, ‖G⁻¹BᵀΔB‖_F) at ``converged_index`` (Δ: Newton
+    correction of P_k towards the DARE solution P; δK = G⁻¹BᵀΔφ and BᵀΔB the changes of K_x and G it implies),
+    or the last measured value when not certified (None: never measured)"""
     convergence_tolerance: float = tol.FH_CONVERGED_RTOL
     input_reduction: float | None = None
     """None, or ‖B V₂‖₂/‖B‖₂ when the inputs were reduced to range(Bᵀ) (see :func:`finite_horizon`)"""
@@ -100,14 +100,15 @@ def _largest_finite(M) -> float:
 
 
 def _newton_correction(A, B, Q, R, Pk) -> float:
-    """max(‖Δ‖_F/‖P_k‖_F, ‖δK‖_F/‖K‖_F) for the Newton (Kleinman–Hewer) step Δ of the DARE (9) from P_k.
+    """max(‖Δ‖_F/‖P_k‖_F, ‖δK‖_F/‖K‖_F, ‖G⁻¹BᵀΔB‖_F) for the Newton (Kleinman–Hewer) step Δ of the DARE (9).
 
     With :math:`K = (R + B^T P_k B)^{-1} B^T P_k A`, :math:`\\varphi = A - BK` and the residual
     :math:`\\mathcal R = Q + A^T P_k \\varphi - P_k`, Δ solves the Stein equation
     :math:`\\Delta = \\varphi^T \\Delta \\varphi + \\mathcal R`; Newton's method converges quadratically to the
     stabilizing solution P, so :math:`\\|P_k - P\\| = \\|\\Delta\\| + O(\\|\\Delta\\|^2)`; the gain changes by
     :math:`\\delta K = G^{-1} B^T \\Delta \\varphi` to first order, which can be far larger relative to K than Δ is
-    relative to P (a K that is small against G⁻¹BᵀPφ). Returns inf when ρ(φ) >= 1 (P_k is not yet in the
+    relative to P (a K that is small against G⁻¹BᵀPφ), and G by BᵀΔB, which enters the feedforward
+    v_k = G⁻¹BᵀSR_{k+1} with the factor G⁻¹ (large where R is small against BᵀPB). Returns inf when ρ(φ) >= 1 (P_k is not yet in the
     region where the estimate applies).
     """
     from scipy.linalg import solve_discrete_lyapunov
@@ -125,62 +126,91 @@ def _newton_correction(A, B, Q, R, Pk) -> float:
     tiny = np.finfo(float).tiny
     # the first-order change of K_x from P_k to P_k + Δ: δK = G⁻¹Bᵀ Δ φ
     dK = np.linalg.solve(G, B.T @ D @ phi)
+    # and of G_k itself (it enters v_k = G_k⁻¹BᵀSR_{k+1}): δG = BᵀΔB relative to G, ‖G⁻¹δG‖
+    dG = np.linalg.solve(G, B.T @ D @ B)
     val = max(float(np.linalg.norm(D) / max(np.linalg.norm(Pk), tiny)),
-              float(np.linalg.norm(dK) / max(np.linalg.norm(K), tiny)))
+              float(np.linalg.norm(dK) / max(np.linalg.norm(K), tiny)), float(np.linalg.norm(dG)))
     return val if np.isfinite(val) else float("inf")
 
 
-def _transient_sum(phi, *, max_power: int = 4096) -> float:
-    """An upper bound of :math:`\\sum_{j \\ge 0} \\|\\varphi^j\\|_2` (inf if none is found within ``max_power`` powers).
+def _transient_sum(phi, M=None, *, max_power: int = 4096) -> tuple[float, float]:
+    """Upper bounds of :math:`\\sum_{j \\ge 0} \\|\\varphi^j\\|_2` and :math:`\\sum_{j \\ge 0} \\|M\\varphi^j\\|_2`
+    (inf if none is found within ``max_power`` powers).
 
     With :math:`S_L = \\sum_{j<L} \\|\\varphi^j\\|` and the first L with :math:`\\|\\varphi^L\\| <= 1/2`,
-    :math:`\\sum_j \\|\\varphi^j\\| <= S_L / (1 - \\|\\varphi^L\\|)` (submultiplicativity).
+    :math:`\\sum_j \\|\\varphi^j\\| <= S_L / (1 - \\|\\varphi^L\\|)` (submultiplicativity); the same factor bounds the
+    tail of the second sum. Frobenius norms are used (>= the 2-norms, so the sums stay upper bounds; no SVD).
     """
     n = phi.shape[0]
-    M = np.eye(n)
-    S = 0.0
+    P_ = np.eye(n)
+    S = SM = 0.0
     for _ in range(max_power):
-        nrm = float(np.linalg.norm(M, 2))
+        nrm = float(np.sqrt(np.einsum("ij,ij->", P_, P_)))
         if nrm <= 0.5 and S > 0:
-            return S / (1.0 - nrm)
+            return S / (1.0 - nrm), SM / (1.0 - nrm)
         S += nrm
-        M = M @ phi
+        if M is not None:
+            MP = M @ P_
+            SM += float(np.sqrt(np.einsum("ij,ij->", MP, MP)))
+        P_ = P_ @ phi
         if not np.isfinite(S):
             break
-    return float("inf")
+    return float("inf"), float("inf")
 
 
-def _lti_filter(phi, drive, x0, S) -> tuple[np.ndarray, str]:
-    """x_0 … x_K of :math:`x_{k+1} = \\varphi x_k + d_k` by :func:`lqt_verify.simulation.propagate`, certified.
+def _rows_max(a) -> float:
+    """max_k ‖a_k‖₂ over the rows of a."""
+    return float(np.sqrt(np.max(np.einsum("ij,ij->i", a, a)))) if a.size else 0.0
 
-    With the residual :math:`r_k = \\varphi x_k + d_k - x_{k+1}` of the computed states, the error is
-    :math:`e_{k+1} = \\varphi e_k + r_k`, so :math:`\\max_k \\|e_k\\| \\le S \\max_k \\|r_k\\|` with
-    :math:`S \\ge \\sum_j \\|\\varphi^j\\|` (:func:`_transient_sum`). The states are accepted when this bound is
-    <= FH_FILTER_RTOL·max_k‖x_k‖. If not (the complex Schur basis of a strongly non-normal φ), the residual is
-    propagated as a correction (fixed-precision iterative refinement, at most two steps); if the bound is still
-    above, the recursion is evaluated step by step. Returns the states and a description of what was needed.
+
+def _lti_filter(phi, drive, x0, M, y_of) -> tuple[np.ndarray, str]:
+    """x_0 … x_K of :math:`x_{k+1} = \\varphi x_k + d_k` by :func:`lqt_verify.simulation.propagate`, with its error
+    bounded or estimated, for the states and for the quantity they feed, y_k = M x_k + c_k (``y_of(x)``: the
+    feedforward v or the input u; a y that cancels, y ≪ ‖M‖‖x‖, needs more than a normwise-accurate x).
+
+    The computed states have the residual :math:`r_k = \\varphi x_k + d_k - x_{k+1}`; their error obeys
+    :math:`e_{k+1} = \\varphi e_k + r_k`, so :math:`\\max\\|e_k\\| \\le \\sum_j\\|\\varphi^j\\| \\max\\|r_k\\|` and
+    :math:`\\max\\|M e_k\\| \\le \\sum_j\\|M\\varphi^j\\| \\max\\|r_k\\|` (:func:`_transient_sum`). Accepted when both,
+    relative to max‖x_k‖ and max‖y_k‖, are <= FH_FILTER_RTOL. Else, if they are <= FH_FILTER_GUARD (so
+    propagate is accurate to far better than 100 %), the correction δ = propagate(φ, r, 0) (fixed-precision
+    iterative refinement) is applied and is itself the estimate of the error removed; accepted when that
+    estimate, for x and for y, is <= FH_FILTER_RTOL (at most two corrections). Otherwise (e.g. the complex Schur
+    basis of a strongly non-normal φ) the recursion is evaluated step by step.
+    Returns the states and a description of what was needed.
     """
     from .simulation import propagate
 
+    tiny = np.finfo(float).tiny
+    S, SM = _transient_sum(phi, M)
     x = propagate(phi, drive, x0)
     zero = np.zeros_like(np.asarray(x0, dtype=float))
-    bound = float("inf")
-    for it in range(3):
-        r = x[:-1] @ phi.T
-        r += drive
-        r -= x[1:]
-        size = float(np.sqrt(np.max(np.einsum("ij,ij->i", x, x))))
-        rmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", r, r)))) if r.size else 0.0
-        bound = S * rmax / max(size, np.finfo(float).tiny)
-        if bound <= tol.FH_FILTER_RTOL:
-            return x, ("" if it == 0 else f"{it} refinement step{'s' if it > 1 else ''}, error bound {bound:.1e}")
-        if it < 2:
-            x = x + propagate(phi, r, zero)
+
+    def residual(x_):
+        r_ = x_[:-1] @ phi.T
+        r_ += drive
+        r_ -= x_[1:]
+        return r_
+
+    r = residual(x)
+    rmax = _rows_max(r)
+    xs, ys = max(_rows_max(x), tiny), max(_rows_max(y_of(x)), tiny)
+    bound = max(S * rmax / xs, SM * rmax / ys)
+    if bound <= tol.FH_FILTER_RTOL:
+        return x, ""
+    if bound <= tol.FH_FILTER_GUARD:
+        for it in (1, 2):
+            delta = propagate(phi, r, zero)
+            est = max(_rows_max(delta) / xs, _rows_max(y_of(delta) - y_of(np.zeros_like(delta))) / ys)
+            x = x + delta
+            if est <= tol.FH_FILTER_RTOL:
+                return x, (f"{it} refinement step{'s' if it > 1 else ''} (a priori bound {bound:.1e}, estimated "
+                           f"error {est:.1e})")
+            r = residual(x)
     x = np.empty_like(x)
     x[0] = x0
     for k in range(drive.shape[0]):
         x[k + 1] = phi @ x[k] + drive[k]
-    return x, f"step by step (Schur/lfilter error bound {bound:.1e} after 2 refinements)"
+    return x, f"step by step (Schur/lfilter a priori error bound {bound:.1e})"
 
 
 def _input_reduction(problem: TrackingProblem):
@@ -271,22 +301,23 @@ def _solve_unguarded(problem, ref, x0, *, method, T):
         G = R + BtP @ B
         cond_G = max(cond_G, _check_gain_matrix(G, kc - 1, Pc))
         Kc = np.linalg.solve(G, BtP @ A)
-        RB = np.linalg.solve(G, BT)  # RB of (7) = G⁻¹Bᵀ
         phic = A - B @ Kc
         P[:kc] = Pc
         K[:kc] = Kc
         # SR_k = Q x̃_k + φᵀ SR_{k+1} for k < kc: a time-invariant filter over reversed time j = kc − k
-        S_phi = _transient_sum(phic)
-        s, how_sr = _lti_filter(phic.T, Qxt[kc - 1::-1], SR[kc], S_phi)
+        RB = np.linalg.solve(G, BT)  # RB of (7) = G⁻¹Bᵀ, for the error bound of v only
+        s, how_sr = _lti_filter(phic.T, Qxt[kc - 1::-1], SR[kc], RB, lambda s_: s_[:-1] @ RB.T)
         SR[:kc + 1] = s[::-1]
-        vff[:kc] = SR[1:kc + 1] @ RB.T
+        # v_k = G⁻¹(BᵀSR_{k+1}) (RB of (7) = G⁻¹Bᵀ), in the exact recursion's order: Bᵀ SR first, then one solve
+        # with G for all k (forming G⁻¹Bᵀ first loses digits where BᵀSR cancels)
+        vff[:kc] = np.linalg.solve(G, (SR[1:kc + 1] @ B).T).T
     x = np.empty((N + 1, n))
     u = np.empty((N, ma))
     x[0] = x0
     k0 = 0
     if kc is not None and kc > 0:
         # x_{k+1} = (A − B K_c) x_k + B v_k for k < kc: the same compiled propagation as simulate
-        x[:kc + 1], how_x = _lti_filter(phic, vff[:kc] @ BT, x0, S_phi)
+        x[:kc + 1], how_x = _lti_filter(phic, vff[:kc] @ BT, x0, Kc, lambda x_: vff[:kc] - x_[:-1] @ Kc.T)
         u[:kc] = -x[:kc] @ Kc.T + vff[:kc]
         k0 = kc
     for k in range(k0, N):
@@ -413,7 +444,8 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     :math:`\\Delta = \\varphi_k^T \\Delta \\varphi_k + (Q + A^T P_k \\varphi_k - P_k)`, satisfies
     :math:`\\|\\Delta\\|_F \\le` ``FH_CONVERGED_RTOL`` :math:`\\cdot \\|P_k\\|_F` (:math:`\\|P_k - P\\| = \\|\\Delta\\|
     + O(\\|\\Delta\\|^2)`) and the gain change it implies, :math:`\\delta K = G_k^{-1} B^T \\Delta \\varphi_k`,
-    satisfies :math:`\\|\\delta K\\|_F \\le` ``FH_CONVERGED_RTOL`` :math:`\\cdot \\|K_{x_k}\\|_F`. Below that index
+    satisfies :math:`\\|\\delta K\\|_F \\le` ``FH_CONVERGED_RTOL`` :math:`\\cdot \\|K_{x_k}\\|_F`, and so does the relative
+    change of G_k, :math:`\\|G_k^{-1} B^T \\Delta B\\|_F`. Below that index
     k_c the gains are constant (P_k := P_{k_c}), the adjoint
     :math:`SR_k = Q\\tilde x_k + \\varphi^T SR_{k+1}` is a time-invariant filter over reversed time and the
     closed loop :math:`x_{k+1} = \\varphi x_k + B v_k` a time-invariant filter forward; both are evaluated by
@@ -509,7 +541,7 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     if kc is not None:
         used = "converged"
         note = (f"exact recursion (7) for k = {kc} … {N - 1}; P_{kc} certified converged "
-                f"(Newton correction: max(‖Δ‖/‖P‖, ‖δK‖/‖K‖) = {meas:.2e} <= {tol.FH_CONVERGED_RTOL:.0e}); constant "
+                f"(Newton correction: max(‖Δ‖/‖P‖, ‖δK‖/‖K‖, ‖G⁻¹BᵀΔB‖) = {meas:.2e} <= {tol.FH_CONVERGED_RTOL:.0e}); constant "
                 f"gains and time-invariant filters (Schur + lfilter, error-bounded) for k = 0 … {kc - 1}"
                 + (f" ({out['filters']})" if out.get("filters") else ""))
     else:
@@ -526,7 +558,7 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
                     "(no convergence certificate attempted)")
         else:
             note = (f"exact recursion (7) for every k = 0 … {N - 1}: P_k not certified converged within N = {N} "
-                    f"steps (last Newton correction max(‖Δ‖/‖P‖, ‖δK‖/‖K‖) = {meas:.2e} at k = {out['measured_at']}, "
+                    f"steps (last Newton correction max(‖Δ‖/‖P‖, ‖δK‖/‖K‖, ‖G⁻¹BᵀΔB‖) = {meas:.2e} at k = {out['measured_at']}, "
                     f"tolerance "
                     f"{tol.FH_CONVERGED_RTOL:.0e})")
     if T is not None:

@@ -157,7 +157,8 @@ LAW_COINCIDENCE_RTOL = 1e-9
 VALUE_ITERATION_STOP = 1e-13
 #: finite_horizon (7): P_k counts as converged to the DARE solution P ("at round-off", ≈ 45 eps) when the
 #: Newton (Kleinman–Hewer) correction Δ of P_k (‖P_k + Δ − P‖ = O(‖Δ‖²)) has ‖Δ‖_F <= this · ‖P_k‖_F and the
-#: gain change it implies, δK = G⁻¹BᵀΔφ, has ‖δK‖_F <= this · ‖K_x‖_F; from there on the gains are constant and
+#: gain change it implies, δK = G⁻¹BᵀΔφ, has ‖δK‖_F <= this · ‖K_x‖_F (and ‖G⁻¹BᵀΔB‖_F <= this, the relative
+#: change of G in the feedforward G⁻¹BᵀSR); from there on the gains are constant and
 #: the rest of (7) is a time-invariant filter (measured floor of ‖Δ‖/‖P‖ on the catalogue: <= 3e-16)
 FH_CONVERGED_RTOL = 1e-14
 #: finite_horizon(method="auto") vs method="exact" and vs an independent sparse KKT solve of (3) (issue 11)
@@ -170,7 +171,10 @@ FH_AGREEMENT_RTOL = 1e-12
 FH_ROUNDING_FACTOR = 10.0
 #: the time-invariant filters of finite_horizon (simulation.propagate, Schur + lfilter) are accepted when the error
 #: bound max_k‖e_k‖ <= Σ_j‖φ^j‖·max_k‖r_k‖ from their residual r_k = φx_k + d_k − x_{k+1} is at most this times
-#: max_k‖x_k‖ (the Schur basis of a strongly non-normal φ can leave a 1e-9 error: then the result is refined by
-#: propagating the residual, or computed step by step). Equal to FH_AGREEMENT_RTOL: a worst-case bound (Σ‖φ^j‖
-#: ≈ 150 on the quadrotor, whose measured filter error is 2e-14)
+#: max_k‖x_k‖, and the same for the quantity they feed (v = G⁻¹BᵀSR, u = −Kx + v); the Schur basis of a strongly
+#: non-normal φ can leave a 1e-9 error: then the result is refined by propagating the residual, or computed step
+#: by step. Equal to FH_AGREEMENT_RTOL
 FH_FILTER_RTOL = 1e-12
+#: where that a priori bound is above FH_FILTER_RTOL but below this (propagate certainly accurate to far better
+#: than 100 %), one or two refinement corrections are computed and their size is used as the error estimate
+FH_FILTER_GUARD = 1e-6
