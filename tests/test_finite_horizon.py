@@ -373,3 +373,44 @@ def test_strongly_non_normal_closed_loop_filters_are_error_bounded():
           + ", ".join(f"{k} {v:.1e}" for k, v in d.items()) + f"; {fast.note}")
     assert d_raw > 100 * tol.FH_AGREEMENT_RTOL
     assert max(d.values()) <= tol.FH_AGREEMENT_RTOL
+
+
+def test_issue10_campaign_systems_auto_equals_exact_within_their_rounding():
+    """Issue 10's campaign classes (stable, unstable, marginal, lightly damped A; R = 1e-12 … 1e6 with cond up
+    to 1e10; B scaled 1e-4 … 1e4; states in other units; Q1 = 0 in half), 60 derandomized systems: finite_horizon
+    raises only typed errors, returns finite arrays, and method="auto" equals method="exact" to
+    max(FH_AGREEMENT_RTOL, FH_ROUNDING_FACTOR·max(cond(G)·eps, d_KKT)) — d_KKT: how far the exact recursion
+    itself is from the independent KKT solve on that problem."""
+    from lqt_verify import TrackingProblem
+    from lqt_verify.errors import LQTError
+    from strategies import campaign_system
+
+    rng = np.random.default_rng(20261215)
+    counts = {}
+    worst = (0.0, -1)
+    for i in range(60):
+        kw = {k: v for k, v in campaign_system(rng).items() if k in ("A", "B", "Cr", "Q1", "Q2", "R")}
+        N = int(rng.integers(20, 300))
+        try:
+            p = TrackingProblem(**kw)
+        except LQTError:
+            continue
+        ref = 0.1 * np.cumsum(rng.standard_normal((N + 1, p.r)), axis=0)
+        x0 = rng.standard_normal(p.n)
+        try:
+            fast = finite_horizon(p, ref, x0)
+            exact = finite_horizon(p, ref, x0, method="exact")
+        except LQTError as exc:  # typed: counted, not a failure
+            counts[type(exc).__name__] = counts.get(type(exc).__name__, 0) + 1
+            continue
+        counts[fast.method] = counts.get(fast.method, 0) + 1
+        for sol in (fast, exact):
+            assert all(np.all(np.isfinite(getattr(sol, f))) for f in FIELDS) and np.isfinite(sol.cost)
+        x, u, _ = kkt_solution(p, ref, x0)
+        d_kkt = max(tol.rel_diff(exact.u, u), tol.rel_diff(exact.x, x))
+        bound = max(tol.FH_AGREEMENT_RTOL, tol.FH_ROUNDING_FACTOR * max(exact.condition_G * tol.EPS, d_kkt))
+        d = max(tol.rel_diff(getattr(fast, f), getattr(exact, f)) for f in FIELDS)
+        assert d <= bound, (i, fast.note, d, bound)
+        worst = max(worst, (d / bound, i))
+    print(f"issue-10 campaign, 60 draws: {counts}; largest (auto vs exact)/bound = {worst[0]:.2g} (draw {worst[1]})")
+    assert counts.get("converged", 0) >= 10  # the fast path was exercised
