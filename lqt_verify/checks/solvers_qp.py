@@ -16,6 +16,7 @@ from .. import tolerances as tol
 from ..results import CONDITIONAL, CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from .registry import check
 from .preconditions import SOLVABLE_CASE
+from .theorems import claim_reference
 
 __all__ = ["ih_vs_centered_qp", "literal_cost_8", "literal_cost_8_finite", "preview_optimality_gap",
            "centered_horizons", "reachability_index", "PREVIEW_QP_MAX_STEPS"]
@@ -203,6 +204,23 @@ def ih_vs_centered_qp(variant, res, t):
     return res
 
 
+#: the literal-cost ladder's longest horizon is at least this, and at most _LITERAL_N_CAP
+_LITERAL_N_MIN = 800
+_LITERAL_N_CAP = 6400
+
+
+def literal_horizons(rho: float) -> tuple[tuple[int, ...], bool]:
+    """The ladder N/16, N/8, N/4, N/2, N of the literal-cost check, chosen from ρ(φ); returns (ladder, capped).
+
+    The slope of J_c(N) between N/2 and N carries transient terms of order ρ^(N/2) (turnpike): N is the smallest
+    multiple of 16 with ρ^(N/2) ≤ 1e-8, at least 800 (the ladder 50 … 800) and at most 6400 (``capped``: then the
+    measured slope has not converged and cannot be compared with the predicted one).
+    """
+    need = 0 if rho <= 0 else (int(math.ceil(2 * math.log(1e-8) / math.log(rho))) if rho < 1 else _LITERAL_N_CAP + 1)
+    N = min(max(_LITERAL_N_MIN, 16 * int(math.ceil(need / 16))), _LITERAL_N_CAP)
+    return tuple(N // d for d in (16, 8, 4, 2, 1)), need > _LITERAL_N_CAP
+
+
 def _gain_text(slope: float, Jc_law: float, horizon: int) -> str:
     """The gain per step of a trajectory below law (15) on (8), relative to J_c(law), in words."""
     rel = abs(slope) / max(abs(Jc_law), np.finfo(float).tiny)
@@ -221,9 +239,11 @@ def literal_cost_8(variant, res, t):
     states (the QP ladder shows it). The reason gives the gain per step relative to J_c, so "refuted" and
     "negligible in practice" can both be said."""
     p = variant.problem
-    r_inf, x0 = variant.r_const, variant.x0
-    cond = variant.memo(("literal_cost_condition",), lambda: qp.literal_cost_condition(p, t, r_inf))
-    L = variant.memo(("literal_cost_ladder",), lambda: qp.literal_cost_ladder(p, t, r_inf, x0))
+    r_inf, x0 = claim_reference(variant, res), variant.x0
+    cond = variant.memo(("literal_cost_condition", array_key(r_inf)), lambda: qp.literal_cost_condition(p, t, r_inf))
+    hs, capped = literal_horizons(float(t.certificates.spectral_radius))
+    L = variant.memo(("literal_cost_ladder", array_key(r_inf), hs),
+                     lambda: qp.literal_cost_ladder(p, t, r_inf, x0, horizons=hs))
     dN = L.horizons[-1] - L.horizons[-2]
     slope_tol = tol.SLOPE_RTOL * (abs(cond.predicted_slope) + L.cost_tolerance / dN)
     slope_err = abs(L.slopes[-1] - cond.predicted_slope)
@@ -234,8 +254,10 @@ def literal_cost_8(variant, res, t):
     res.measure("predicted slope of J_c(N) (best steady state)", cond.predicted_slope, relation="info")
     res.measure(f"measured slope (J_c({L.horizons[-1]}) − J_c({L.horizons[-2]}))/{dN}", L.slopes[-1],
                 relation="info")
-    m_slope = res.measure("|measured − predicted slope|", slope_err, slope_tol,
-                          note="the analysis and the QP ladder agree (a failure is an error of the suite)")
+    m_slope = res.measure("|measured − predicted slope|", slope_err, slope_tol, "info" if capped else "<=",
+                          note=(f"not graded: ρ(φ) = {t.certificates.spectral_radius:.6g} is so close to 1 that the "
+                                f"slope has not converged at N = {hs[-1]}" if capped else
+                                "the analysis and the QP ladder agree (a failure is an error of the suite)"))
     res.measure("J_c(law (15))", L.Jc_law, relation="info", note=f"law simulated {L.law_steps} steps; last "
                 f"summand {L.law_summand_limit:.3g}, tail bound {L.law_tail_bound:.3g}")
     res.measure(f"J_c(N = {L.horizons[-1]}) of the QP", L.Jc_qp[-1], relation="info")
@@ -269,7 +291,12 @@ def literal_cost_8(variant, res, t):
                                 "best_steady_state_u": cond.best_steady_state[1].tolist()}
     if _accuracy_error(res, [m_primal]):
         return res
-    if L.verdict != predicted or m_slope.passed is False:
+    # an unbounded descent too slow for the ladder to beat J_c(law) by its cost tolerance within N_max steps looks
+    # "inconclusive" or even "bounded-optimal" to the ladder; its measured slope still agrees with the prediction
+    # (graded above), so the analytic condition decides and the reason says the gain is below the QP's resolution
+    unresolved = (L.verdict in ("inconclusive", "bounded-optimal") and predicted == "unbounded"
+                  and abs(cond.predicted_slope) * L.horizons[-1] <= 10 * L.cost_tolerance)
+    if (L.verdict != predicted and not unresolved) or m_slope.passed is False:
         res.verdict = ERROR
         res.reason = (f"analysis and numbers disagree: the analytic condition predicts {predicted!r} (residual "
                       f"{cond.residual:.3g}, slope {cond.predicted_slope:.6g}) but the ladder gives {L.verdict!r} "
@@ -289,9 +316,12 @@ def literal_cost_8(variant, res, t):
     else:
         ce = L.counterexample
         res.verdict = REFUTED
+        shown = (f"counterexample trajectory with J_c = {ce.cost:.10g} < J_c(law) = {L.Jc_law:.10g} (N = {ce.N}, "
+                 "x_N = x∞)" if ce is not None else
+                 f"the descent is too slow to beat J_c(law) = {L.Jc_law:.10g} by the QP's cost tolerance "
+                 f"{L.cost_tolerance:.2g} within N = {L.horizons[-1]}, so no explicit trajectory is shown")
         res.reason = (f"J_c(N) decreases without bound: slope {L.slopes[-1]:.6g} per step (predicted "
-                      f"{cond.predicted_slope:.6g} by the best steady state); counterexample trajectory with "
-                      f"J_c = {ce.cost:.10g} < J_c(law) = {L.Jc_law:.10g} (N = {ce.N}, x_N = x∞). The linear terms "
+                      f"{cond.predicted_slope:.6g} by the best steady state); {shown}. The linear terms "
                       f"of ℓ do not telescope: row-space residual {cond.residual:.3g} > {cond.tolerance:.0e}. "
                       + _gain_text(cond.predicted_slope, L.Jc_law, variant.horizon))
     _confirm_or_error(res)
@@ -309,7 +339,7 @@ def literal_cost_8_finite(variant, res, t):
     from ..references import constant
 
     p = variant.problem
-    r_inf = variant.r_const
+    r_inf = claim_reference(variant, res)
     rho = float(t.certificates.spectral_radius)
     K = max(variant.horizon, 10)
     if 0 < rho < 1:

@@ -53,12 +53,26 @@ def _convergence_rate(err: np.ndarray, hi: float = 1e-2, lo: float = 1e-9) -> fl
     return float(np.exp(slope))
 
 
+def claim_reference(variant, res=None) -> np.ndarray:
+    """The constant reference r∞ a claim is tested at: the model's own, or 1 in every output when that is zero.
+
+    On a zero reference x∞ = 0 and u∞ = 0: a ramp of slope 0 is no ramp and (8) is the plain regulator cost, so the
+    claims about them would be tested at nothing. With ``res``, the substitution is reported (``info``).
+    """
+    r = np.asarray(variant.r_const, dtype=float)
+    if np.any(r):
+        return r
+    if res is not None:
+        res.measure("the model's r∞ is 0: the claim is tested at r∞ = (1, …, 1)", 1.0, relation="info")
+    return np.ones(variant.problem.r)
+
+
 #: longest horizon a check extends a model's horizon to (the steps a transient needs to decay to round-off)
 HORIZON_CAP = 50_000
 
 
 def settled_horizon(start: int, decayed, *, cap: int = HORIZON_CAP) -> int | None:
-    """The check's horizon, chosen from the model: the smallest K = start·2^j (j ≥ 0) with ``decayed(K)`` true.
+    """The check's horizon, chosen from the model: the smallest K = min(start·2^j, cap) with ``decayed(K)`` true.
 
     A model's own horizon may be too short for a transient to decay (a slow closed-loop pole): the check then
     simulates longer instead of giving up. ``decayed(K)`` says whether what the check compares at K is settled
@@ -69,9 +83,9 @@ def settled_horizon(start: int, decayed, *, cap: int = HORIZON_CAP) -> int | Non
     while True:
         if decayed(K):
             return K
-        if 2 * K > cap:
+        if K >= cap:
             return None
-        K *= 2
+        K = min(2 * K, int(cap))
 
 
 # ----------------------------------------------------------------------------- Theorem 1
@@ -105,7 +119,11 @@ def thm1_stability(variant, res, tr):
         dev = traj.x - x_inf
         errn = np.linalg.norm(dev, axis=1)
         sc = tol.scale(x_inf, variant.x0)
-        res.measure(f"[{law}] max_k ‖x_k − x∞ − φ^k(x_0 − x∞)‖ / scale", np.max(np.linalg.norm(dev - pred, axis=1)) / sc,
+        # round-off in both computations is relative to the largest state they pass through: a non-normal φ can
+        # amplify x_0 − x∞ by orders of magnitude before it decays
+        peak = sc + float(np.max(np.linalg.norm(pred, axis=1)))
+        res.measure(f"[{law}] max_k ‖x_k − x∞ − φ^k(x_0 − x∞)‖ / (scale + max_k ‖φ^k(x_0 − x∞)‖)",
+                    np.max(np.linalg.norm(dev - pred, axis=1)) / peak,
                     tol.STEADY_STATE_RTOL, note="(19)–(21) in closed form vs simulation")
         res.measure(f"[{law}] sup_k ‖x_k‖", float(np.max(np.linalg.norm(traj.x, axis=1))), relation="info",
                     note="bounded: graded through the closed form above, whose terms are bounded by ‖φ^k‖")
@@ -572,15 +590,28 @@ def ramp_error(variant, res, tr):
     ramp error."""
     p = variant.problem
     start = max(variant.horizon, 50)
-    K = settled_horizon(start, lambda k: float(np.linalg.norm(np.linalg.matrix_power(tr.phi, int(0.8 * k)), 2))
-                        <= tol.RAMP_FIT_RTOL)
+    r_dir = claim_reference(variant, res)
+    # the transient of e_k − (E0 + E1 k) is C_r φ^k (x_0 − α), α ∝ b the offset of x_k → α + βk; relative to the
+    # slope ‖b‖ = ‖r∞‖/K it must decay on the compared tail k ≥ 0.8K
+    Imp = np.eye(p.n) - tr.phi
+    alpha_unit = np.linalg.solve(Imp, p.B @ ((tr.KQ - 2 * tr.KS) @ r_dir)
+                                 - np.linalg.solve(Imp, p.B @ (tr.M @ r_dir)))  # α for b = r∞
+    nr = float(np.linalg.norm(r_dir))
+    ncr = float(np.linalg.norm(p.Cr, 2))
+
+    def decayed(k):
+        tail = float(np.linalg.norm(np.linalg.matrix_power(tr.phi, int(0.8 * k)), 2))
+        offset = ncr * (float(np.linalg.norm(variant.x0)) * k + float(np.linalg.norm(alpha_unit))) / nr
+        return tail * (1 + offset) <= tol.RAMP_FIT_RTOL
+
+    K = settled_horizon(start, decayed)
     if K is None:
-        res.reason = (f"the transient ‖φ^(0.8K)‖ does not decay below {tol.RAMP_FIT_RTOL:g} within "
+        res.reason = (f"the transient ‖C_r φ^(0.8K)(x_0 − α)‖/‖b‖ does not decay below {tol.RAMP_FIT_RTOL:g} within "
                       f"K = {HORIZON_CAP} steps: no simulation can decide")
         return res  # verdict stays error
     if K != start:
         res.measure("horizon K chosen from the model (steps for the transient to decay)", K, relation="info")
-    b = variant.r_const / max(K, 1)
+    b = r_dir / max(K, 1)
     a = np.zeros(p.r)
     ref = ramp(K + 1, b)
     e0, e1 = ramp_error_prediction(tr, a, b)
@@ -593,9 +624,12 @@ def ramp_error(variant, res, tr):
     for law in LAWS:
         traj = variant.simulate(ref, law=law)
         dev = np.max(np.linalg.norm(traj.e[tail] - pred[tail], axis=1)) / (slope * (1 + np.linalg.norm(pred[tail]) / slope / K))
+        # the simulated e_k carries round-off relative to the states it is computed from (‖x_k‖ grows with the ramp)
+        x_big = float(np.linalg.norm(p.Cr, 2) * np.max(np.linalg.norm(traj.x, axis=1)))
         formula.append(res.measure(f"[{law}] closed form vs simulation: max ‖e_k − (E0 + E1 k)‖ / ‖b‖ (tail)",
-                                   float(dev), tol.RAMP_FIT_RTOL, note="our derivation, checked (a failure is an "
-                                   "error of the suite, not of the paper)"))
+                                   float(dev), tol.RAMP_FIT_RTOL + tol.ROUNDOFF_RTOL * x_big / slope,
+                                   note="our derivation, checked (a failure is an error of the suite, not of the "
+                                        "paper); tolerance RAMP_FIT_RTOL + ROUNDOFF_RTOL·‖C_r‖max‖x_k‖/‖b‖"))
         growth = float(np.linalg.norm(traj.e[K - 1] - traj.e[k0])) / ((K - 1 - k0) * slope)
         bounded.append(res.measure(f"[{law}] simulated error growth ‖e_(K−1) − e_(0.8K)‖ / ((0.2K − 1)·‖b‖)",
                                    growth, tol.RAMP_FIT_RTOL,
