@@ -292,3 +292,43 @@ def test_check_command_exits_0_on_paper_level_refutations_only(capsys):
     code = cli.main(["check", "--variant", "washout-mimo", "--only", "rank_F"])
     out = capsys.readouterr().out
     assert "refuted" in out and code == EXIT_FAILED, out
+
+
+_CAMPAIGN_CHECKS = ["thm1_stability", "thm2_zero_error", "ramp_error", "extrapolation_energy", "literal_cost_8",
+                    "literal_cost_8_finite", "ih_vs_centered_qp", "phi_nilpotent", "eq12_nonsingular", "rank_F"]
+
+
+def _random_variant(rng, i):
+    from lqt_verify.references import ramp, sinusoid, step
+
+    n = int(rng.integers(2, 6))
+    m = int(rng.integers(1, 3))
+    r = int(rng.integers(1, m + 1))
+    A = rng.normal(size=(n, n)) / np.sqrt(n) * rng.choice([0.5, 1.0, 1.3])  # stable, marginal or unstable
+    B = rng.normal(size=(n, m))
+    Cr = rng.normal(size=(r, n))
+    R = 10 ** rng.uniform(-4, 2)
+    x0 = rng.normal(size=n) * rng.choice([0, 1])  # sometimes at rest
+    rc = rng.normal(size=r) * rng.choice([0, 1])  # sometimes a zero reference
+    p = TrackingProblem(A, B, Cr, Q1=np.ones(n) * rng.choice([0, 1]), Q2=np.ones(r), R=R * np.ones(m), name=f"rand{i}")
+    K = 200
+    refs = {"ramp": ramp(K + 1, np.ones(r) / K), "step": step(K + 1, np.ones(r), start=10),
+            "sin": sinusoid(K + 1, np.ones(r), period=100, r=r)}
+    return Variant(name=p.name, description="random", source="constructed in this test", problem=p, x0=x0,
+                   r_const=rc, horizon=K, references=refs)
+
+
+def test_no_error_verdict_on_random_valid_models():
+    """Issue 10.5: `error` is for genuine failures only. Random valid problems (stable and unstable A, zero
+    references, x0 at rest, R over six decades, Q1 = 0): no check of the list ends in `error`, and the claims
+    that are true wherever they apply (Theorem 1, the bounded ramp error, the centered LQR, (8) finite) are never
+    refuted."""
+    rng = np.random.default_rng(1)  # this stream has a zero reference at system 0 and system 15 (found errors before)
+    bad = []
+    for i in range(24):
+        v = _random_variant(rng, i)
+        for res in run_checks(v, only=_CAMPAIGN_CHECKS):
+            if res.verdict == ERROR or (res.verdict == REFUTED and res.id in (
+                    "thm1_stability", "ramp_error", "ih_vs_centered_qp", "literal_cost_8_finite")):
+                bad.append(f"{v.name} {res.id}: {res.verdict}: {res.reason[:200]}")
+    assert not bad, "\n".join(bad)
