@@ -9,12 +9,12 @@ Paths (each one the public function of its module, timed with :func:`time.perf_c
 ``recursion_7``     :func:`lqt_verify.finite_horizon.finite_horizon` — the recursion (7) (``method="auto"``:
                     exact near N, constant gains + Schur/lfilter filters once P_k is certified)
 ``recursion_7_exact`` the same with ``method="exact"`` (step by step for every k: the old path)
-``qp_cold``         :func:`lqt_verify.qp.centered_qp` after :func:`lqt_verify.qp.clear_cache`
+``qp_cold``         :func:`lqt_verify.solvers.centered_qp` after :func:`lqt_verify.solvers.clear_cache`
                     (cvxpy compile + Clarabel solve; ``compile_time``/``solve_time`` from QPResult)
 ``qp_warm``         the same compiled problem re-solved with another x0 (cvxpy Parameters)
-``ocp_<s>_cold``    :func:`lqt_verify.ocp.solve_finite_horizon_ocp` with ``solver=s``: builds the
+``ocp_<s>_cold``    :func:`lqt_verify.solvers.ocp.solve_finite_horizon_ocp` with ``solver=s``: builds the
                     CasADi ``Opti`` and solves once (CasADi's plugin set-up included)
-``ocp_<s>_warm``    the same :class:`lqt_verify.ocp.FiniteHorizonOCP` re-solved with another x0 (no
+``ocp_<s>_warm``    the same :class:`lqt_verify.solvers.ocp.FiniteHorizonOCP` re-solved with another x0 (no
                     plugin set-up)
 ==================  ==========================================================================
 
@@ -116,7 +116,7 @@ def random_problem(n: int, *, m: int = 4, seed: int = SEED):
 def model(kind: str, n: int):
     """(problem, x0, r_inf) of a benchmark model: ``"quadrotor"`` (the catalogue variant) or ``"random"``."""
     if kind == "quadrotor":
-        from lqt_verify.variants import get_variant
+        from lqt_verify.models import get_variant
 
         v = get_variant("quadrotor")
         x0 = np.asarray(v.x0, float)
@@ -231,7 +231,7 @@ def _run_group(group, problem, x0, x0b, r_inf, N, runs, cold_runs, trace, out):
         out["recursion_7"].update(_fh_info(last["recursion_7"], last["recursion_7_exact"]))
         return
     if group == "qp":
-        from lqt_verify import qp
+        from lqt_verify import solvers as qp
         from lqt_verify.design import design
 
         tr = design(problem)
@@ -269,7 +269,7 @@ def _run_group(group, problem, x0, x0b, r_inf, N, runs, cold_runs, trace, out):
         qp.clear_cache()
         return
     if group.startswith("ocp-"):
-        from lqt_verify import ocp
+        from lqt_verify.solvers import ocp
         from lqt_verify.references import constant
 
         solver = group[4:]
@@ -305,8 +305,8 @@ def _run_group(group, problem, x0, x0b, r_inf, N, runs, cold_runs, trace, out):
 
 
 def measure_100k(N: int = N_100K) -> dict:
-    """One centered QP (:func:`lqt_verify.qp.centered_qp`) on the quadrotor at horizon N, cold."""
-    from lqt_verify import qp
+    """One centered QP (:func:`lqt_verify.solvers.centered_qp`) on the quadrotor at horizon N, cold."""
+    from lqt_verify import solvers as qp
     from lqt_verify.design import design
 
     problem, x0, r_inf = model("quadrotor", 10)
@@ -704,7 +704,7 @@ def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k:
     quick : bool
         Small sweep (N ∈ {50, 100}, n ∈ {4, 10} at N = 50), no 100k case.
     solvers : sequence of str
-        CasADi plugins to benchmark (``lqt_verify.ocp.available_solvers()`` filters them).
+        CasADi plugins to benchmark (``lqt_verify.solvers.ocp.available_solvers()`` filters them).
     skip_100k : bool
         Skip the N = 100 000 QP.
     budget : float
@@ -715,7 +715,7 @@ def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k:
     runs_fast, runs_solver : int
         Timed repetitions of the closed-form paths and of the solver paths (median reported).
     """
-    from lqt_verify.ocp import available_solvers
+    from lqt_verify.solvers.ocp import available_solvers
 
     avail = available_solvers()
     solvers = [s for s in solvers if s in avail]

@@ -3,7 +3,7 @@
 
 Data flows one way: model (:class:`TrackingProblem`) → design (:func:`design`,
 :func:`finite_horizon`) → simulation (:func:`simulate`) → solvers (:mod:`lqt_verify.solvers`,
-:mod:`lqt_verify.ocp`) → checks (:mod:`lqt_verify.checks`) → report / CLI.
+:mod:`lqt_verify.solvers.ocp`) → checks (:mod:`lqt_verify.checks`) → report / CLI.
 """
 
 from importlib.metadata import PackageNotFoundError, version as _version

@@ -1,6 +1,6 @@
 """One evaluation per model: everything the checks and the report need, each computed at most once.
 
-An :class:`Evaluation` wraps a :class:`~lqt_verify.variants.Variant` and memoizes, on first use,
+An :class:`Evaluation` wraps a :class:`~lqt_verify.models.Variant` and memoizes, on first use,
 
 * the regulator stage of (9)/(12)/(14) (:func:`~lqt_verify.design.regulator`) — or its typed error;
 * the tracker of (9)/(14) (:func:`~lqt_verify.design.design`, built on that regulator) — or its typed error;
@@ -17,7 +17,7 @@ send to another process (it pickles as its variant plus whatever has been comput
 Examples
 --------
 >>> from lqt_verify.evaluation import Evaluation
->>> from lqt_verify.variants import get_variant
+>>> from lqt_verify.models import get_variant
 >>> ev = Evaluation(get_variant("double-integrator"))
 >>> ev.tracker is ev.tracker, ev.regulator.P is ev.tracker.P
 (True, True)
@@ -34,7 +34,7 @@ import numpy as np
 from .design import Regulator, Tracker, design, regulator, steady_state
 from .errors import NumericalError
 from .simulation import Trajectory, simulate
-from .variants import Variant
+from .models import Variant
 
 __all__ = ["Evaluation", "evaluation_of", "array_key"]
 
@@ -71,7 +71,7 @@ class Evaluation:
         if not isinstance(variant, Variant):
             from .errors import InputError
 
-            raise InputError(f"variant: expected a lqt_verify.variants.Variant, found {type(variant).__name__}")
+            raise InputError(f"variant: expected a lqt_verify.models.Variant, found {type(variant).__name__}")
         self.variant = variant
         self._regulator: Regulator | None = None
         self._regulator_error: NumericalError | None = None

@@ -89,7 +89,7 @@ def _check_gain_matrix(G, k: int, P_next, P_prev=None) -> float:
         f"has condition number {cond:.3g} > {tol.MAX_CONDITION:.0e} (eigenvalues {w[0]:.3g} … {w[-1]:.3g}): "
         "R is lost in rounding against BᵀP_{k+1}B in a direction of the inputs that BᵀP_{k+1}B does not "
         "weigh, so the recursion (7), which solves with G_k, cannot give u_k to working precision (the QP "
-        "(5) itself may still be well posed: method='square-root' and a KKT/QP solve, e.g. lqt_verify.ocp, do "
+        "(5) itself may still be well posed: method='square-root' and a KKT/QP solve, e.g. lqt_verify.solvers.ocp, do "
         "not form G_k)",
         matrix=_G_NAME, condition=cond, index=k)
 

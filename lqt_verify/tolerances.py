@@ -67,7 +67,7 @@ STEADY_STATE_RTOL = 1e-8
 #: a quantity "at round-off level": ‖value‖ <= ROUNDOFF_RTOL·scale
 ROUNDOFF_RTOL = 1e-10
 
-# --- CasADi finite-horizon OCP (lqt_verify.ocp) vs the recursion (7) ---------------------
+# --- CasADi finite-horizon OCP (lqt_verify.solvers.ocp) vs the recursion (7) ---------------------
 # Relative tolerance per solver of max|Δu| / max|u| and of |ΔJ|/J against the recursion (7).
 # The OCP of (3) is an equality-constrained QP: the interior-point solvers reach it in 1–2
 # Newton steps, so all agree with (7) at round-off (measured max|Δu|/max|u| <= 3e-13 for
@@ -93,7 +93,7 @@ OCP_PRIMAL_RTOL = 1e-10
 HPIPM_RES_D_MAX = 1e-8
 HPIPM_RES_M_MAX = 1e-4
 
-# --- literal centralized cost (8) and preview optimality (lqt_verify.qp) ------------------
+# --- literal centralized cost (8) and preview optimality (lqt_verify.solvers) ------------------
 #: least-squares residual of [q; s] against the row space of [A − I, B], relative to
 #: ‖Q‖(‖x∞‖ + ‖x̃∞‖) + ‖R‖‖u∞‖. A dense lstsq of a well-conditioned (n + m) × n system is
 #: accurate to ~cond·eps; 1e-8 admits cond up to ~1e7 and is still far below any g that

@@ -9,7 +9,7 @@ solvers against each other; then the verdict of :func:`lqt_verify.checks.solvers
 refuted only when at least two solvers agree with each other and all differ from (7); error otherwise (a solver
 failure or a solver inaccuracy is no evidence about (7)). With a single ``--solver`` a disagreement is an error.
 Exit code: 0 confirmed, 1 refuted or error, 2 a requested solver does not load. All logic lives in
-lqt_verify.ocp and lqt_verify.checks.solvers_casadi.
+lqt_verify.solvers.ocp and lqt_verify.checks.solvers_casadi.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import numpy as np
 
 from lqt_verify.checks.solvers_casadi import (MIN_AGREEING_SOLVERS, check_solvers, compare_with_recursion,
                                               pick_reference)
-from lqt_verify.ocp import SOLVERS, available_solvers
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.solvers.ocp import SOLVERS, available_solvers
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 from lqt_verify.tolerances import OCP_PRIMAL_RTOL
 
 

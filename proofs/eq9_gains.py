@@ -17,7 +17,7 @@ import numpy as np
 from lqt_verify import design
 from lqt_verify import tolerances as tol
 from lqt_verify.design import reference_gain_paper_form, state_feedback_gain_paper_form
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 
 
 def main(argv=None) -> int:

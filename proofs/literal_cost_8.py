@@ -5,7 +5,7 @@ r > m the paper calls the problem unsolvable, so both are not-applicable there.
 Run:  python proofs/literal_cost_8.py --model dc-motor
       python proofs/literal_cost_8.py --model double-integrator --horizons 50 100 200 400 800
 
-The argument, step by step (all numbers from lqt_verify.qp):
+The argument, step by step (all numbers from lqt_verify.solvers):
 
 1. Expand the summand of (8) about (x∞, u∞) of (21):
    ℓ = ½(δxᵀQδx + δuᵀRδu) + qᵀδx + sᵀδu + ℓ∞, q = Q(x∞ − x̃∞), s = R u∞, ℓ∞ = ½e∞ᵀQ2e∞.
@@ -25,10 +25,10 @@ import sys
 import numpy as np
 
 from lqt_verify import design
-from lqt_verify import qp
+from lqt_verify import solvers as qp
 from lqt_verify import tolerances as tol
 from lqt_verify.design import steady_state
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 
 
 def main(argv=None) -> int:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 
 from lqt_verify.checks import run_check
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 
 
 def main(argv=None) -> int:

@@ -11,7 +11,7 @@ For the variant's constant reference r∞ and initial state x0 it solves, at hor
    held at its last value if shorter): inputs and cost vs the recursion (7);
 
 then solves (1) again from another x0 to show that the compiled problem is reused. All logic is in
-lqt_verify.qp; this script only prints.
+lqt_verify.solvers; this script only prints.
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ import sys
 import numpy as np
 
 from lqt_verify import design, finite_horizon, simulate
-from lqt_verify import qp
+from lqt_verify import solvers as qp
 from lqt_verify import tolerances as tol
 from lqt_verify.design import steady_state
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 from lqt_verify.references import constant
 
 _EARLY = 10

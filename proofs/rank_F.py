@@ -11,7 +11,7 @@ import numpy as np
 
 from lqt_verify.checks.certificates import rosenbrock_rank_at_one
 from lqt_verify.design import regulator
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 
 
 def main(argv=None) -> int:

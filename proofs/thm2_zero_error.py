@@ -17,7 +17,7 @@ from lqt_verify import design, simulate
 from lqt_verify import tolerances as tol
 from lqt_verify.design import paper_pinv_tracker, regulator
 from lqt_verify.errors import RankDeficientFError
-from lqt_verify.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
+from lqt_verify.outputs.proofsteps import ProofPrinter, load_variant_arg, model_argument_parser
 from lqt_verify.references import constant
 
 

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lqt_verify import Estimator, TrackingProblem, cli, design, simulate
+from lqt_verify import Estimator, TrackingProblem, design, simulate
+from lqt_verify.outputs import cli
 from lqt_verify import errors as E
 from lqt_verify.estimation import estimator_from_gain, estimator_from_poles, kalman_estimator
-from lqt_verify.modelfile import dump_model
+from lqt_verify.models.modelfile import dump_model
 from lqt_verify.references import (as_reference, constant, extrapolation_error, make_reference, ramp, ramp_then_hold,
                                    sinusoid, step)
 from lqt_verify.simulation import propagate
@@ -366,7 +367,7 @@ def test_cli_bad_input_subprocess_has_no_traceback(tmp_path, case):
     """The real process: exit status 2, a single stderr line, no traceback."""
     path = _model(tmp_path, horizon=1e9) if case == "horizon" else _raw(tmp_path, "l.toml", "name = 'é'".encode("latin-1"))
     exe = Path(sys.executable).parent / "lqt-verify"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lqt_verify.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lqt_verify.outputs.cli"]
     proc = subprocess.run(cmd + ["check", "--model", str(path)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr

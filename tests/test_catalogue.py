@@ -14,7 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from lqt_verify import tolerances as tol
-from lqt_verify.catalogue import invariant_zeros
+from lqt_verify.models.catalogue import invariant_zeros
 from lqt_verify.design import (
     design,
     solve_dare,
@@ -25,7 +25,7 @@ from lqt_verify.errors import RankDeficientFError, ShapeError
 from lqt_verify.problem import TrackingProblem, pbh_unobservable_modes
 from lqt_verify.references import constant
 from lqt_verify.simulation import simulate
-from lqt_verify.variants import Variant, get_variant, variant_names
+from lqt_verify.models import Variant, get_variant, variant_names
 
 NAMES = variant_names()
 REQUIRED = ("quadrotor", "quadrotor-kalman", "quadruple-tank", "quadruple-tank-overactuated", "cartpole-underactuated",
@@ -178,7 +178,7 @@ def test_quadrotor_paper_setup():
     paper = v.references["paper"]
     assert np.all(paper[:, 1] == 0.0)  # v_ref ≡ 0 (inferred from Table I)
     # ZOH cross-check with python-control's sampler
-    from lqt_verify.catalogue import quadrotor_continuous
+    from lqt_verify.models.catalogue import quadrotor_continuous
 
     Ac, Bc, Cr, C = quadrotor_continuous()
     sysd = control.sample_system(control.ss(Ac, Bc, C, np.zeros((8, 4))), 0.05, method="zoh")

@@ -19,7 +19,7 @@ from lqt_verify.checks import run_check
 from lqt_verify.errors import NumericalError
 from lqt_verify.estimation import estimator_from_poles
 from lqt_verify.results import CONDITIONAL, CONFIRMED
-from lqt_verify.variants import Variant
+from lqt_verify.models import Variant
 
 TRUE_CLAIMS = ("dare_certificate", "closed_loop_stable", "eq12_nonsingular", "thm1_stability", "thm2_zero_error",
                "extrapolation_constant")

@@ -16,12 +16,12 @@ from pathlib import Path
 import pytest
 
 import lqt_verify
-from lqt_verify import cli
+from lqt_verify.outputs import cli
 from lqt_verify import tolerances as tol
 from lqt_verify.checks import CHECKS
 from lqt_verify.design import design
 from lqt_verify.results import CONFIRMED, REFUTED, CheckResult
-from lqt_verify.variants import variant_names
+from lqt_verify.models import variant_names
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -67,7 +67,7 @@ def _one_line_error(err: str):
 
 def test_version_subprocess():
     exe = Path(sys.executable).parent / "lqt-verify"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lqt_verify.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lqt_verify.outputs.cli"]
     out = subprocess.run(cmd + ["--version"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0
     assert out.stdout.strip() == f"lqt-verify {lqt_verify.__version__}"
@@ -167,7 +167,7 @@ def test_report_subcommand(capsys, tmp_path, fixture_checks):
 
 def test_report_all_selects_every_variant(capsys, tmp_path, monkeypatch):
     """``report --all`` (and no selection) hands every built-in variant to the generator, with the jobs asked."""
-    import lqt_verify.runner as runner
+    import lqt_verify.outputs.runner as runner
 
     seen = {}
 
@@ -186,7 +186,7 @@ def test_report_all_selects_every_variant(capsys, tmp_path, monkeypatch):
 def test_progress_bar_on_a_terminal():
     import io
 
-    from lqt_verify.report import ReportSummary
+    from lqt_verify.outputs.report import ReportSummary
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -207,7 +207,7 @@ def test_report_names_are_unique_and_the_index_links_each(capsys, tmp_path, fixt
     """Three model files named a, a-2, a: three distinct reports (none overwritten) and three index links."""
     import re
 
-    from lqt_verify.modelfile import dump_model, read_model_dict
+    from lqt_verify.models.modelfile import dump_model, read_model_dict
 
     base = read_model_dict(EXAMPLES / "dc_motor.toml")
     paths = []
@@ -229,7 +229,7 @@ def test_report_names_are_unique_and_the_index_links_each(capsys, tmp_path, fixt
 
 
 def test_unique_stems():
-    from lqt_verify.runner import ModelSpec, unique_stems
+    from lqt_verify.outputs.runner import ModelSpec, unique_stems
 
     specs = [ModelSpec("model", f"/x/{i}.toml", name=n) for i, n in enumerate(["a", "a-2", "a", "A", "index", "a-3"])]
     stems = unique_stems(specs)
@@ -240,7 +240,7 @@ def test_unique_stems():
 def test_generate_reports_refuses_a_file_as_out_dir(tmp_path):
     """The Python API gives the same typed error as the command line (no FileExistsError traceback)."""
     from lqt_verify.errors import InputError
-    from lqt_verify.runner import ModelSpec, check_out_dir, generate_reports
+    from lqt_verify.outputs.runner import ModelSpec, check_out_dir, generate_reports
 
     f = tmp_path / "reports"
     f.write_text("not a directory")

@@ -14,7 +14,7 @@ from lqt_verify.errors import NumericalError
 from lqt_verify.evaluation import Evaluation
 from lqt_verify.references import constant, step
 from lqt_verify.results import NOT_APPLICABLE
-from lqt_verify.variants import get_variant
+from lqt_verify.models import get_variant
 
 from _results import evaluated, model_names
 
@@ -43,7 +43,7 @@ def test_each_item_is_computed_at_most_once(name):
 
 
 def test_the_report_renders_without_designing_or_simulating_again(tmp_path):
-    from lqt_verify.report import write_report
+    from lqt_verify.outputs.report import write_report
 
     name = "double-integrator"
     ev, results, _ = evaluated(name)

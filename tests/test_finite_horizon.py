@@ -74,7 +74,7 @@ def test_recursion_7_equals_dense_least_squares(case):
 
 def test_cost_is_minimal_against_perturbations():
     """The recursion's u is a minimizer: the cost (3) of u + δ exceeds it by ½ δᵀHᵀHδ > 0."""
-    from lqt_verify.catalogue import double_integrator
+    from lqt_verify.models.catalogue import double_integrator
     from lqt_verify.costs import tracking_cost
 
     p = double_integrator().problem
@@ -94,7 +94,7 @@ def test_cost_is_minimal_against_perturbations():
 
 def test_long_horizon_gains_converge_to_infinite_horizon_Kx():
     """K_{x_0} of (7) tends to Kx of (9) as N grows (the k → ∞ limit the paper takes)."""
-    from lqt_verify.catalogue import double_integrator
+    from lqt_verify.models.catalogue import double_integrator
 
     p = double_integrator().problem
     t = design(p)
@@ -104,7 +104,7 @@ def test_long_horizon_gains_converge_to_infinite_horizon_Kx():
 
 
 def test_bad_inputs():
-    from lqt_verify.catalogue import double_integrator
+    from lqt_verify.models.catalogue import double_integrator
 
     p = double_integrator().problem
     with pytest.raises(ShapeError, match="at least 2 rows"):
@@ -149,7 +149,7 @@ def kkt_solution(p, ref, x0):
 
 
 def _case(name, N, seed=3):
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     p = get_variant(name).problem
     rng = np.random.default_rng(seed)
@@ -295,7 +295,7 @@ def test_overflow_of_the_recursion_is_a_typed_error():
 
 
 def test_unknown_method_is_an_input_error():
-    from lqt_verify.catalogue import double_integrator
+    from lqt_verify.models.catalogue import double_integrator
     from lqt_verify.errors import InputError
 
     with pytest.raises(InputError, match=r"method: expected one of \('auto', 'exact', 'square-root'\), found 'fast'"):

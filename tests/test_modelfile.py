@@ -1,4 +1,4 @@
-"""Model files (lqt_verify.modelfile): the shipped examples, a TOML/.npz/.mat round trip, the bad-file table."""
+"""Model files (lqt_verify.models.modelfile): the shipped examples, a TOML/.npz/.mat round trip, the bad-file table."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from lqt_verify.checks import run_check
 from lqt_verify.design import design
 from lqt_verify.errors import ModelFileError
 from lqt_verify.results import CONFIRMED
-from lqt_verify.modelfile import dump_model, load_model, variant_from_dict
+from lqt_verify.models.modelfile import dump_model, load_model, variant_from_dict
 from lqt_verify.references import ramp_then_hold
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -228,7 +228,7 @@ def test_default_horizon_makes_theorem1_measurable():
 def test_explicit_horizon_is_bounded_by_its_memory(tmp_path):
     """horizon = 1e9 is a one-line ModelFileError stating the memory it would need and the bound, not a
     MemoryError; the largest admitted horizon is K(n + m + r)·8·factor <= MAX_HORIZON_BYTES."""
-    from lqt_verify import modelfile as mf
+    from lqt_verify.models import modelfile as mf
 
     n, m, r = 3, 2, 2  # MODEL's dimensions
     per_step = (n + m + r) * 8 * mf.HORIZON_MEMORY_FACTOR

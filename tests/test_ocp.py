@@ -1,4 +1,4 @@
-"""CasADi finite-horizon OCP (lqt_verify.ocp) against the recursion (7), and the structure claim of (6)/(7)."""
+"""CasADi finite-horizon OCP (lqt_verify.solvers.ocp) against the recursion (7), and the structure claim of (6)/(7)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 from lqt_verify import tolerances as tol
 from lqt_verify.errors import InputError, ShapeError, SolverError
 from lqt_verify.finite_horizon import finite_horizon
-from lqt_verify.ocp import (RICCATI_SOLVERS, FiniteHorizonOCP, available_solvers, primal_residual,
+from lqt_verify.solvers.ocp import (RICCATI_SOLVERS, FiniteHorizonOCP, available_solvers, primal_residual,
                             solve_finite_horizon_ocp, solver_tolerance, structure_test)
 from lqt_verify.problem import TrackingProblem
 from lqt_verify.references import ramp, sinusoid
@@ -207,7 +207,7 @@ def test_structure_claim_6_is_refuted(k):
 def test_checks_on_double_integrator():
     from lqt_verify.checks import run_check
     from lqt_verify.checks.solvers_casadi import STRUCTURE_HORIZON, pick_reference
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     v = get_variant("double-integrator")
     r1 = run_check("fh_recursion_vs_casadi", v)

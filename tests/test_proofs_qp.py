@@ -1,6 +1,6 @@
 """The proof scripts proofs/qp_vs_formula.py and proofs/literal_cost_8.py, run in-process at small horizons.
 
-Exit code contract (lqt_verify.proofsteps.ProofPrinter.verdict, as ``lqt-verify check``): 0 for
+Exit code contract (lqt_verify.outputs.proofsteps.ProofPrinter.verdict, as ``lqt-verify check``): 0 for
 confirmed, 1 for refuted or error. The expected verdict of literal_cost_8 is predicted here by an
 independent row-space test (numpy lstsq), not taken from a previous run.
 """
@@ -16,7 +16,7 @@ import pytest
 
 from lqt_verify import design, steady_state
 from lqt_verify import tolerances as tol
-from lqt_verify.variants import get_variant
+from lqt_verify.models import get_variant
 
 PROOFS = Path(__file__).resolve().parents[1] / "proofs"
 

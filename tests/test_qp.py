@@ -1,4 +1,4 @@
-"""cvxpy + Clarabel QPs (lqt_verify.qp) against the closed forms: centered (a), literal (8) (b), preview (c)."""
+"""cvxpy + Clarabel QPs (lqt_verify.solvers) against the closed forms: centered (a), literal (8) (b), preview (c)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from lqt_verify import TrackingProblem, design, finite_horizon
-from lqt_verify import qp
+from lqt_verify import solvers as qp
+from lqt_verify.references import extrapolation_error
 from lqt_verify.solvers import centered as centered_qp_module
 from lqt_verify import tolerances as tol
 from lqt_verify.design import steady_state
@@ -112,9 +113,9 @@ def test_optimality_gap_laws_not_below_optimum(kind):
     # any causal law is feasible for the full-preview QP
     assert g.ratio_preview >= 1 - tol.QP_RTOL and g.ratio_extrapolation >= 1 - tol.QP_RTOL
     if kind == "ramp":  # exact ramp from k = 0: (17) extrapolates exactly, so only the held end differs
-        assert qp.extrapolation_error(ref) <= tol.ROUNDOFF_RTOL
+        assert extrapolation_error(ref) <= tol.ROUNDOFF_RTOL
     if kind == "step":
-        assert_allclose(qp.extrapolation_error(ref), 1.0, rtol=tol.FORMULA_RTOL)
+        assert_allclose(extrapolation_error(ref), 1.0, rtol=tol.FORMULA_RTOL)
 
 
 # ------------------------------------------------------------------------------------ (b)
@@ -277,7 +278,7 @@ def test_bad_inputs_are_typed_errors():
 def test_checks_on_double_integrator():
     from lqt_verify.checks import run_check
     from lqt_verify.results import CONFIRMED
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     v = get_variant("double-integrator")
     for cid in ("ih_vs_centered_qp", "literal_cost_8"):
@@ -308,7 +309,7 @@ def test_inaccurate_centered_qp_is_an_error_not_a_refutation(monkeypatch):
 
     from lqt_verify.checks import run_check
     from lqt_verify.results import ERROR
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     _spoil(monkeypatch, "centered_agreement",
            lambda ag: dataclasses.replace(ag, results=tuple(_inflate_residual(q) for q in ag.results)))
@@ -323,7 +324,7 @@ def test_centered_qp_worse_than_the_law_is_an_error(monkeypatch):
 
     from lqt_verify.checks import run_check
     from lqt_verify.results import ERROR
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     def worse(ag):
         if ag.terminal != "cost":
@@ -344,7 +345,7 @@ def test_inaccurate_literal_qp_is_an_error_not_a_confirmation(monkeypatch):
 
     from lqt_verify.checks import run_check
     from lqt_verify.results import ERROR
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     _spoil(monkeypatch, "literal_cost_ladder",
            lambda L: dataclasses.replace(L, results=tuple(_inflate_residual(q) for q in L.results)))
@@ -359,7 +360,7 @@ def test_inaccurate_preview_qp_is_an_error(monkeypatch):
 
     from lqt_verify.checks import run_check
     from lqt_verify.results import ERROR
-    from lqt_verify.variants import get_variant
+    from lqt_verify.models import get_variant
 
     _spoil(monkeypatch, "optimality_gap", lambda g: dataclasses.replace(g, qp=_inflate_residual(g.qp)))
     res = run_check("preview_optimality_gap", get_variant("double-integrator"))

@@ -22,7 +22,7 @@ def test_python_snippet_runs(capsys):
 
 def test_toml_model_loads_and_its_theorems_hold(tmp_path):
     from lqt_verify.checks import run_checks
-    from lqt_verify.modelfile import load_model
+    from lqt_verify.models.modelfile import load_model
 
     (text,) = _blocks("toml")
     path = tmp_path / "readme_model.toml"

@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lqt_verify import report
+from lqt_verify.outputs import report
 from lqt_verify import tolerances as tol
 from lqt_verify.design import design
-from lqt_verify.modelfile import dump_model, load_model
-from lqt_verify.report import write_index, write_report
-from lqt_verify.runner import ModelSpec, build_one, generate_reports
+from lqt_verify.models.modelfile import dump_model, load_model
+from lqt_verify.outputs.report import write_index, write_report
+from lqt_verify.outputs.runner import ModelSpec, build_one, generate_reports
 from lqt_verify.results import CheckResult, to_jsonable
-from lqt_verify.variants import get_variant
+from lqt_verify.models import get_variant
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 EVIL = "<script>alert(1)</script>"
@@ -241,7 +241,7 @@ def test_build_one_never_raises(tmp_path, monkeypatch):
 def test_design_failure_is_shown(tmp_path):
     """A plant with an invariant zero at z = 1 (C_r (I − A)^{-1} B = 1/0.5 − 0.4/0.2 = 0): design raises,
     the report still shows the error, the regulator certificates and the closed-loop eigenvalues."""
-    from lqt_verify.modelfile import variant_from_dict
+    from lqt_verify.models.modelfile import variant_from_dict
 
     v = variant_from_dict({"name": "zero-at-one", "A": [[0.5, 0.0], [0.0, 0.8]], "B": [[1.0], [1.0]],
                            "Cr": [[1.0, -0.4]], "Q1": [1.0, 1.0], "Q2": [1.0], "R": [1.0], "x0": [0.0, 0.0],

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from lqt_verify.report import _summary_measurements, render_index, write_report
+from lqt_verify.outputs.report import _summary_measurements, render_index, write_report
 from lqt_verify.results import REFUTED, CheckResult
 
 from _results import evaluated

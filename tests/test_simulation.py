@@ -106,7 +106,7 @@ def test_ramp_with_kink(p, seed, s):
 
 
 def test_end_handling_and_bad_law():
-    from lqt_verify.catalogue import double_integrator
+    from lqt_verify.models.catalogue import double_integrator
 
     v = double_integrator()
     p, t = v.problem, design(v.problem)

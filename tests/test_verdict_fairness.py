@@ -14,13 +14,13 @@ from lqt_verify import design, simulate
 from lqt_verify.checks import check_ids, run_check, run_checks
 from lqt_verify.checks.findings import paper_level_findings, paper_level_ids
 from lqt_verify.checks.solvers_qp import reachability_index
-from lqt_verify.cli import EXIT_FAILED, EXIT_OK, _exit_code
+from lqt_verify.outputs.cli import EXIT_FAILED, EXIT_OK, _exit_code
 from lqt_verify.costs import two_norm_trapezoid
 from lqt_verify.evaluation import Evaluation
 from lqt_verify.problem import TrackingProblem
 from lqt_verify.results import (CLAIM_KINDS, CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT_REPRODUCIBLE,
                                 PAPER_LEVEL_KINDS, REFUTED, VERDICTS, CheckResult, perturbed)
-from lqt_verify.variants import Variant, get_variant
+from lqt_verify.models import Variant, get_variant
 
 from _results import results, variant
 
@@ -31,7 +31,7 @@ def test_the_hold_kicks_the_last_input_and_the_check_leaves_it_out():
     next sample (the catalogue's reference generator one step longer): then (17) needs at least as much energy as
     (15), as the paper says, while with the hold the ratio drops below 1. The check's ratio (inputs k < K − 1)
     equals the true-sample ratio."""
-    from lqt_verify.catalogue import _quadrotor_refs
+    from lqt_verify.models.catalogue import _quadrotor_refs
 
     v = get_variant("quadrotor")
     p, tr = v.problem, design(v.problem)
@@ -284,7 +284,7 @@ def test_centered_qp_where_the_law_never_uses_its_input():
 def test_check_command_exits_0_on_paper_level_refutations_only(capsys):
     """`lqt-verify check`: a refuted wording finding (φ 'nilpotent', C for C_r in (9)) is about the paper, not the
     model: exit 0; a refuted claim about the model (rank F at a zero at z = 1) gives exit 1."""
-    from lqt_verify import cli
+    from lqt_verify.outputs import cli
 
     code = cli.main(["check", "--variant", "cartpole", "--only", "phi_nilpotent", "eq9_KQ_notation"])
     out = capsys.readouterr().out

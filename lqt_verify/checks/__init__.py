@@ -1,7 +1,7 @@
 """Checks: one verdict per claim of the paper and per model variant.
 
 Each check is a function registered under a stable id with :func:`check`; the registered callable takes
-a model — a :class:`~lqt_verify.variants.Variant` or its :class:`~lqt_verify.evaluation.Evaluation` — and
+a model — a :class:`~lqt_verify.models.Variant` or its :class:`~lqt_verify.evaluation.Evaluation` — and
 returns a :class:`~lqt_verify.results.CheckResult`. :func:`run_checks` builds **one** evaluation per model
 and hands it to every check, so the DARE, the tracker, the steady states and the simulations are computed
 once and shared (and the report renders from the same evaluation). A check declares what it needs

@@ -57,7 +57,7 @@ def partial_design(model) -> PartialDesign:
     """
     from ..evaluation import Evaluation
     from ..problem import TrackingProblem
-    from ..variants import Variant
+    from ..models import Variant
 
     if isinstance(model, TrackingProblem):
         from ..design import design, regulator

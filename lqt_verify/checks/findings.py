@@ -48,7 +48,7 @@ def paper_level_findings(model=None, *, results: Iterable[CheckResult] | None = 
     if results is not None:
         return [r for r in results if r.id in ids]
     if model is None:
-        from ..variants import get_variant
+        from ..models import get_variant
 
         model = get_variant(EVIDENCE_VARIANT)
     return run_checks(model, only=ids)

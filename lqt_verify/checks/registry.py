@@ -21,7 +21,7 @@ def check(check_id: str, *, claim: str, equations: str, needs: str | None = None
           applies: tuple[Precondition, ...] = (), kind: str = ""):
     """Decorator registering a check under ``check_id``; the registered callable takes ``(model)``.
 
-    ``model`` is a :class:`~lqt_verify.variants.Variant` or an :class:`~lqt_verify.evaluation.Evaluation`;
+    ``model`` is a :class:`~lqt_verify.models.Variant` or an :class:`~lqt_verify.evaluation.Evaluation`;
     the decorated function always receives the evaluation (which reads like the variant: ``ev.problem``,
     ``ev.x0`` …), a fresh result for ``check_id`` (verdict ``error`` until it sets one) and, with ``needs``,
     what it depends on — taken from the evaluation, so computed once per model for every check alike:

@@ -1,4 +1,4 @@
-"""Checks against the CasADi finite-horizon OCP (:mod:`lqt_verify.ocp`): the recursion (7) and the structure (6)/(7)."""
+"""Checks against the CasADi finite-horizon OCP (:mod:`lqt_verify.solvers.ocp`): the recursion (7) and the structure (6)/(7)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 from .. import tolerances as tol
 from ..errors import SolverError
 from ..finite_horizon import finite_horizon
-from ..ocp import RICCATI_SOLVERS, available_solvers, solve_finite_horizon_ocp, structure_test
+from ..solvers.ocp import RICCATI_SOLVERS, available_solvers, solve_finite_horizon_ocp, structure_test
 from ..references import sinusoid
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED, CheckResult
 from .registry import check
@@ -64,7 +64,7 @@ class SolverComparison:
     dj: float
     """|J_solver − J_(7)| / |J_(7)|"""
     tolerance: float
-    """the solver's relative tolerance (:func:`lqt_verify.ocp.solver_tolerance`)"""
+    """the solver's relative tolerance (:func:`lqt_verify.solvers.ocp.solver_tolerance`)"""
 
     @property
     def agrees(self) -> bool:
@@ -99,7 +99,7 @@ class RecursionComparison:
     """the :class:`lqt_verify.finite_horizon.FiniteHorizonSolution` of (7)"""
     u_scale: float
     solutions: dict
-    """solver -> :class:`lqt_verify.ocp.OCPResult` of the solvers that succeeded"""
+    """solver -> :class:`lqt_verify.solvers.ocp.OCPResult` of the solvers that succeeded"""
     failed: dict
     """solver -> the :class:`SolverError` of the solvers that failed"""
     per_solver: list
@@ -272,7 +272,7 @@ def fh_recursion_vs_casadi(variant, res) -> CheckResult:
 
 
 def structure_verdict(results) -> tuple[str, str]:
-    """Verdict on the claim of (6)/(7) from :class:`lqt_verify.ocp.StructureTestResult` objects.
+    """Verdict on the claim of (6)/(7) from :class:`lqt_verify.solvers.ocp.StructureTestResult` objects.
 
     ``refuted`` when some test violates the claim beyond the solver tolerance *and* every difference is the one (7)
     predicts (``prediction_error`` within tolerance: the solver and (7) agree, so the violation is not a solver

@@ -1,5 +1,5 @@
 """Independent solvers the closed forms are held against: long-horizon QPs in cvxpy + Clarabel, one module
-per QP family, and (in :mod:`lqt_verify.ocp`) finite-horizon optimal control in CasADi.
+per QP family, and (in :mod:`lqt_verify.solvers.ocp`) finite-horizon optimal control in CasADi.
 
 Three QP families, each an independent computation of something the paper gives in closed form:
 

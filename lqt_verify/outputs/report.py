@@ -29,7 +29,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .results import (CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED, VERDICTS,
+from ..results import (CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT_REPRODUCIBLE, REFUTED, VERDICTS,
                       CheckResult, to_jsonable)
 
 __all__ = ["ReportSummary", "atomic_write_text", "safe_stem", "provenance", "variant_meta", "render_report",
@@ -196,8 +196,8 @@ _CASE_TEXT = {"square": "r = m: F is square and invertible, K_S = K_Q − F⁻¹
 
 def _design_section(ev) -> dict:
     """Gains and certificates of the evaluation's tracker (or its regulator stage and the error)."""
-    from . import tolerances as tol
-    from .design import dare_residual
+    from .. import tolerances as tol
+    from ..design import dare_residual
 
     p = ev.problem
     err = ev.tracker_error
@@ -267,9 +267,9 @@ def _eigen_section(variant, phi) -> dict:
 def _tracking_section(ev) -> list[dict]:
     """Laws (15) and (17) on every reference of the model, simulated through the evaluation (shared with
     the checks that simulated the same reference)."""
-    from .costs import two_norm_trapezoid
+    from ..costs import two_norm_trapezoid
     from .plots import tracking_plot
-    from .references import constant
+    from ..references import constant
 
     if ev.tracker_error is not None:
         return []
@@ -360,14 +360,14 @@ def render_report(model, results: Sequence[CheckResult], *, command: str | None 
     Parameters
     ----------
     model : Evaluation or Variant
-        The model (built-in or from :func:`~lqt_verify.modelfile.load_model`), preferably the evaluation
+        The model (built-in or from :func:`~lqt_verify.models.modelfile.load_model`), preferably the evaluation
         the checks ran on.
     results : sequence of CheckResult
         Its check results (any verdicts, including ``error``).
     command : str, optional
         The command line recorded in the provenance section (default: ``sys.argv``).
     """
-    from .evaluation import evaluation_of
+    from ..evaluation import evaluation_of
 
     ev = evaluation_of(model)
     variant = ev.variant
@@ -442,7 +442,7 @@ def write_report(model, results: Sequence[CheckResult], out_dir, *, stem: str | 
     the previous files untouched. ``warnings`` (Python warnings raised while the checks ran) are
     listed in the provenance section and the JSON.
     """
-    from .evaluation import evaluation_of
+    from ..evaluation import evaluation_of
 
     ev = evaluation_of(model)
     variant = ev.variant

@@ -79,12 +79,12 @@ def load_variant_arg(name: str):
     """A built-in variant by name, or a model file path."""
     from pathlib import Path
 
-    from .variants import get_variant, variant_names
+    from ..models import get_variant, variant_names
 
     if name in variant_names():
         return get_variant(name)
     if Path(name).exists():
-        from .modelfile import load_model
+        from ..models.modelfile import load_model
 
         return load_model(name)
     raise SystemExit(f"error: --model {name!r} is neither a built-in variant ({', '.join(variant_names())}) "

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .report import ReportSummary, atomic_write_text, preload, render_error_page, safe_stem, write_index, write_report
-from .results import CheckResult
+from ..results import CheckResult
 
 __all__ = ["ModelSpec", "evaluate", "build_one", "unique_stems", "check_out_dir", "generate_reports"]
 
@@ -37,16 +37,16 @@ class ModelSpec:
     name: str | None = None
     """the model's name when already known (gives the report's file name)"""
     variant: object | None = field(default=None, compare=False, repr=False)
-    """the already loaded :class:`~lqt_verify.variants.Variant` (a model file is then not read again)"""
+    """the already loaded :class:`~lqt_verify.models.Variant` (a model file is then not read again)"""
 
     def load(self):
         if self.variant is not None:
             return self.variant
         if self.kind == "variant":
-            from .variants import get_variant
+            from ..models import get_variant
 
             return get_variant(self.ref)
-        from .modelfile import load_model
+        from ..models.modelfile import load_model
 
         return load_model(self.ref)
 
@@ -63,8 +63,8 @@ def evaluate(variant, *, only: Sequence[str] | None = None):
     Returns ``(evaluation, results, warnings)``; ``warnings`` are the distinct Python warnings the checks
     raised (recorded instead of printed).
     """
-    from .checks import run_checks
-    from .evaluation import Evaluation
+    from ..checks import run_checks
+    from ..evaluation import Evaluation
 
     ev = Evaluation(variant)
     with _warnings.catch_warnings(record=True) as caught:
@@ -81,7 +81,7 @@ def build_one(spec: ModelSpec, out_dir, *, stem: str, only: Sequence[str] | None
     A failure of the whole variant (it cannot be built, or its report cannot be rendered) gives a
     summary with ``error`` set and, where possible, a minimal report page showing the error.
     """
-    from .evaluation import Evaluation
+    from ..evaluation import Evaluation
 
     t0 = time.perf_counter()
     name = spec.label
@@ -137,7 +137,7 @@ def check_out_dir(out_dir, *, create: bool = False) -> Path:
         ``out_dir`` is a regular file (or another non-directory), lies under a file, is not writable,
         or cannot be created; the message names the path and what was found.
     """
-    from .errors import InputError
+    from ..errors import InputError
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -206,7 +206,7 @@ def generate_reports(specs: Sequence[ModelSpec], out_dir, *, only: Sequence[str]
         ctx = _pool_context()
         if ctx.get_start_method() == "fork":
             # import the heavy modules once here so that every forked worker inherits them
-            from .checks import check_ids
+            from ..checks import check_ids
 
             preload()
             check_ids()

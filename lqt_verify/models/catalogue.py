@@ -1,7 +1,7 @@
 """The built-in catalogue of model variants (issue 4, "Model variants").
 
-Every factory below is registered with :func:`lqt_verify.variants.register` and returns a frozen
-:class:`~lqt_verify.variants.Variant`. Continuous-time models are built from their physics or from
+Every factory below is registered with :func:`lqt_verify.models.register` and returns a frozen
+:class:`~lqt_verify.models.Variant`. Continuous-time models are built from their physics or from
 the cited source and discretized by zero-order hold with
 :meth:`TrackingProblem.from_continuous <lqt_verify.problem.TrackingProblem.from_continuous>`
 (:func:`scipy.signal.cont2discrete`); no exponential is written by hand.
@@ -39,15 +39,15 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from . import tolerances as tol
-from .design import settling_horizon
-from .errors import ShapeError
-from .estimation import estimator_from_poles, kalman_estimator
-from .problem import TrackingProblem
-from .references import constant, ramp, ramp_then_hold, sinusoid, step
-from .variants import Variant, register
+from .. import tolerances as tol
+from ..design import settling_horizon
+from ..errors import InputError, ShapeError
+from ..estimation import estimator_from_poles, kalman_estimator
+from ..problem import TrackingProblem
+from ..references import constant, ramp, ramp_then_hold, sinusoid, step
+from .variants import Variant, register, registered
 
-__all__ = ["invariant_zeros", "settling_horizon", "quadrotor_continuous"]
+__all__ = ["invariant_zeros", "settling_horizon", "quadrotor_continuous", "get_variant", "variant_names", "all_variants"]
 
 
 # ============================================================================ helpers
@@ -685,3 +685,30 @@ def darex_13() -> Variant:
               "unstable, with a mode ON the unit circle), B = I, Q = R = 1e6 I (large weights: residuals are large "
               "in absolute terms; scipy's test accepts 1e-4). C_r = first two rows of I, Q2 = 1e6 I, Q1 = 1e6 I, "
               "so Q = C-bar^T Q1 C-bar + C_r^T Q2 C_r = 1e6 I exactly. dt = 1.")
+
+
+# ============================================================================ lookups
+def variant_names() -> list[str]:
+    """Names of the built-in variants, in registration order."""
+    return list(registered())
+
+
+def get_variant(name: str) -> Variant:
+    """Build the built-in variant ``name``.
+
+    Raises
+    ------
+    InputError
+        No variant of that name.
+    """
+    factories = registered()
+    try:
+        factory = factories[name]
+    except KeyError:
+        raise InputError(f"variant: expected one of {sorted(factories)}, found {name!r}") from None
+    return factory()
+
+
+def all_variants() -> list[Variant]:
+    """Every built-in variant, built, in registration order."""
+    return [get_variant(n) for n in variant_names()]

@@ -2,8 +2,9 @@
 
 Each variant carries its problem, initial state, a constant reference for the theorems,
 named time-varying references, an optional estimator, and its source/citation. The built-in
-catalogue lives in :mod:`lqt_verify.catalogue`; user model files (:mod:`lqt_verify.modelfile`)
-produce the same dataclass.
+catalogue (:mod:`lqt_verify.models.catalogue`) registers its factories here and looks them up
+(:func:`~lqt_verify.models.get_variant`); user model files (:mod:`lqt_verify.models.modelfile`)
+produce the same dataclass. This module imports neither of them.
 """
 
 from __future__ import annotations
@@ -13,11 +14,10 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from .errors import InputError
-from .estimation import Estimator
-from .problem import TrackingProblem
+from ..estimation import Estimator
+from ..problem import TrackingProblem
 
-__all__ = ["Variant", "register", "get_variant", "variant_names", "all_variants"]
+__all__ = ["Variant", "register", "registered"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,31 +61,6 @@ def register(name: str):
     return deco
 
 
-def _load_catalogue() -> None:
-    from . import catalogue  # noqa: F401  (registers the built-in variants)
-
-
-def variant_names() -> list[str]:
-    """Names of the built-in variants, in registration order."""
-    _load_catalogue()
-    return list(_REGISTRY)
-
-
-def get_variant(name: str) -> Variant:
-    """Build the built-in variant ``name``.
-
-    Raises
-    ------
-    InputError
-        No variant of that name.
-    """
-    _load_catalogue()
-    try:
-        factory = _REGISTRY[name]
-    except KeyError:
-        raise InputError(f"variant: expected one of {sorted(_REGISTRY)}, found {name!r}") from None
-    return factory()
-
-
-def all_variants() -> list[Variant]:
-    return [get_variant(n) for n in variant_names()]
+def registered() -> dict[str, Callable[[], Variant]]:
+    """The registered factories, name → factory, in registration order (a copy)."""
+    return dict(_REGISTRY)

@@ -2,7 +2,7 @@
 
 A model file describes the plant (1)–(2), the weights of cost (3), an initial state, a reference
 and optionally a state estimator (24); :func:`load_model` turns it into the same
-:class:`~lqt_verify.variants.Variant` the built-in catalogue produces, so every check and the
+:class:`~lqt_verify.models.Variant` the built-in catalogue produces, so every check and the
 report run on it unchanged.
 
 TOML layout (see ``examples/dc_motor.toml``)::
@@ -67,8 +67,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import InputError, LQTError, ModelFileError
-from .references import REFERENCE_KINDS, make_reference
+from ..errors import InputError, LQTError, ModelFileError
+from ..references import REFERENCE_KINDS, make_reference
 from .variants import Variant
 
 __all__ = ["load_model", "dump_model", "read_model_dict", "variant_from_dict", "MODEL_KEYS", "EXTENSIONS"]
@@ -435,7 +435,7 @@ def _default_horizon(problem) -> tuple[int, str]:
     Returns ``(K, note)``; the note is empty unless the DARE could not be solved, in which case
     ``K`` is :data:`FALLBACK_HORIZON` (the checks then report the DARE failure themselves).
     """
-    from .design import settling_horizon
+    from ..design import settling_horizon
 
     try:
         K = settling_horizon(problem, cap=MODEL_HORIZON_CAP)
@@ -464,8 +464,8 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
         A key is missing, unknown, of the wrong type or shape, or the core rejected the model
         (the core's message is kept, prefixed by the file and the key).
     """
-    from .estimation import estimator_from_poles, kalman_estimator
-    from .problem import TrackingProblem
+    from ..estimation import estimator_from_poles, kalman_estimator
+    from ..problem import TrackingProblem
 
     if not isinstance(data, Mapping):
         raise ModelFileError(f"{path}: expected a table of model keys at the top level, found {_found(data)}")
@@ -546,7 +546,7 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
 
 
 def load_model(path) -> Variant:
-    """Load a user model file (``.toml``, ``.npz`` or ``.mat``) as a :class:`~lqt_verify.variants.Variant`.
+    """Load a user model file (``.toml``, ``.npz`` or ``.mat``) as a :class:`~lqt_verify.models.Variant`.
 
     Parameters
     ----------

@@ -51,14 +51,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _validate as v
-from . import tolerances as tol
-from .costs import tracking_cost
-from .errors import InputError, ShapeError, SolverError
-from .finite_horizon import finite_horizon
-from .problem import TrackingProblem
-from .references import as_reference
-from .solvers.residuals import primal_residual
+from .. import _validate as v
+from .. import tolerances as tol
+from ..costs import tracking_cost
+from ..errors import InputError, ShapeError, SolverError
+from ..finite_horizon import finite_horizon
+from ..problem import TrackingProblem
+from ..references import as_reference
+from .residuals import primal_residual
 
 __all__ = ["SOLVERS", "RICCATI_SOLVERS", "FiniteHorizonOCP", "OCPResult", "StructureTestResult", "available_solvers",
            "solver_tolerance", "solve_finite_horizon_ocp", "structure_test", "primal_residual"]

@@ -29,8 +29,8 @@ import sys
 import time
 from typing import Sequence
 
-from .errors import InputError, LQTError
-from .results import ERROR, REFUTED
+from ..errors import InputError, LQTError
+from ..results import ERROR, REFUTED
 
 __all__ = ["build_parser", "main", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
 
@@ -50,7 +50,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of ``lqt-verify``."""
-    from . import __version__
+    from .. import __version__
 
     parser = _Parser(
         prog="lqt-verify",
@@ -94,7 +94,7 @@ def _command_line(argv: Sequence[str]) -> str:
 def _validate_only(only):
     if only is None:
         return None
-    from .checks import check_ids
+    from ..checks import check_ids
 
     known = check_ids()
     unknown = [c for c in only if c not in known]
@@ -106,10 +106,10 @@ def _validate_only(only):
 
 def _load(args):
     if getattr(args, "model", None):
-        from .modelfile import load_model
+        from ..models.modelfile import load_model
 
         return load_model(args.model)
-    from .variants import get_variant
+    from ..models import get_variant
 
     return get_variant(args.variant)
 
@@ -138,7 +138,7 @@ def _table(rows: list[list[str]], header: list[str]) -> str:
 
 # ----------------------------------------------------------------------------- commands
 def _cmd_variants(args, out) -> int:
-    from .variants import get_variant, variant_names
+    from ..models import get_variant, variant_names
 
     names = variant_names()
     width = max((len(n) for n in names), default=0)
@@ -152,8 +152,8 @@ def _cmd_variants(args, out) -> int:
 
 
 def _cmd_check(args, out) -> int:
-    from .checks import run_checks
-    from .results import to_jsonable
+    from ..checks import run_checks
+    from ..results import to_jsonable
 
     only = _validate_only(args.only)
     variant = _load(args)
@@ -216,13 +216,13 @@ def _count(verdicts):
 
 def _cmd_report(args, out, argv) -> int:
     from .runner import ModelSpec, check_out_dir, generate_reports
-    from .variants import get_variant, variant_names
+    from ..models import get_variant, variant_names
 
     only = _validate_only(args.only)
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs: expected a positive integer, found {args.jobs}")
     if args.model:
-        from .modelfile import load_model
+        from ..models.modelfile import load_model
 
         # fail fast (exit 2) on a broken file, before starting workers
         loaded = [(p, load_model(p)) for p in args.model]  # each file read once
