@@ -81,6 +81,9 @@ TARGET_100K_BYTES = 24 * GIB
 #: finite_horizon (7) / closed form (design + simulate) on the quadrotor at N = 16000 must be at most 5 (issue 11)
 TARGET_FH_OVER_CLOSED = 5.0
 N_FH = 16000
+#: ``lqt-verify report --all`` with one job / running every check on every variant must be at most 2 (issue 11):
+#: rendering may cost at most what checking costs
+TARGET_REPORT_OVER_CHECKS = 2.0
 
 
 # ======================================================================================== models
@@ -426,7 +429,7 @@ def run_sweep(axis: str, values, *, kind: str, fixed: int, groups, budget: float
 
 
 # ========================================================================================= ratios
-def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
+def ratios_and_targets(sN: Sweep, extra: dict | None, report: dict | None = None) -> tuple[dict, list]:
     """Ratios measured side by side in one run, and the four targets of issue 6 with PASS/FAIL.
 
     Returns
@@ -538,7 +541,57 @@ def ratios_and_targets(sN: Sweep, extra: dict | None) -> tuple[dict, list]:
                                       f"{extra['compile_time']:.1f} s, Clarabel {extra['solve_time']:.1f} s), peak "
                                       f"RSS {gib:.2f} GiB (process), +{extra['rss_delta_bytes'] / GIB:.2f} GiB "
                                       f"during the solve, primal residual {extra['primal_residual']:.1e}"})
+    if report is not None:
+        targets.append(report_target(report))
     return {"growth": growth, "qp_over_closed": over, "compile_over_solve": cos, "fh_over_closed": fh}, targets
+
+
+def measure_report_vs_checks(names=None, *, out_dir=None, log=print) -> dict:
+    """Time ``report --all`` with one job against running every check, model by model, in one process.
+
+    For each built-in variant (or ``names``): loading it, running its checks on one
+    :class:`~lqt_verify.evaluation.Evaluation` (:func:`lqt_verify.outputs.runner.evaluate`) and rendering its
+    report from that evaluation (:func:`lqt_verify.outputs.report.write_report`) are timed separately;
+    the index is timed at the end. ``report --all`` is load + check + render + index; the ratio is that over
+    the checking time.
+    """
+    import tempfile
+
+    from lqt_verify.models import get_variant, variant_names
+    from lqt_verify.outputs.report import write_index, write_report
+    from lqt_verify.outputs.runner import evaluate
+
+    names = list(names or variant_names())
+    rows, summaries = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        out = out_dir or tmp
+        for name in names:
+            t0 = time.perf_counter()
+            v = get_variant(name)
+            t1 = time.perf_counter()
+            ev, results, warns = evaluate(v)
+            t2 = time.perf_counter()
+            summaries.append(write_report(ev, results, out, stem=name, warnings=warns))
+            t3 = time.perf_counter()
+            rows.append({"model": name, "load": t1 - t0, "checks": t2 - t1, "render": t3 - t2})
+            log(f"  {name}: checks {t2 - t1:.2f} s, render {t3 - t2:.2f} s")
+        t0 = time.perf_counter()
+        write_index(summaries, out)
+        t_index = time.perf_counter() - t0
+    checks = sum(r["checks"] for r in rows)
+    total = sum(r["load"] + r["checks"] + r["render"] for r in rows) + t_index
+    return {"models": rows, "index": t_index, "checks": checks, "render": sum(r["render"] for r in rows),
+            "report_all": total, "ratio": total / checks}
+
+
+def report_target(report: dict) -> dict:
+    """The issue-11 target of :func:`measure_report_vs_checks`'s result, PASS/FAIL with the numbers."""
+    return {"name": f"report --all (one job) <= {TARGET_REPORT_OVER_CHECKS:g}x running every check",
+            "measured": report["ratio"], "limit": TARGET_REPORT_OVER_CHECKS,
+            "passed": report["ratio"] <= TARGET_REPORT_OVER_CHECKS,
+            "detail": f"{len(report['models'])} models: checks {report['checks']:.1f} s, rendering "
+                      f"{report['render']:.1f} s, index {report['index']:.2f} s, report --all "
+                      f"{report['report_all']:.1f} s = {report['ratio']:.2f}x the checks"}
 
 
 # ========================================================================================= output
@@ -696,7 +749,8 @@ def _sweep_dict(sw: Sweep, title: str) -> dict:
 
 def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k: bool = False,
                    budget: float = DEFAULT_BUDGET, isolate: bool = True, Ns=None, dims=None, N_dims=None,
-                   runs_fast: int = RUNS_FAST, runs_solver: int = RUNS_SOLVER, log=print) -> dict:
+                   runs_fast: int = RUNS_FAST, runs_solver: int = RUNS_SOLVER, report_vs_checks: bool | None = None,
+                   log=print) -> dict:
     """Run both sweeps (and the N = 100 000 QP) and return the JSON-serializable result.
 
     Parameters
@@ -714,6 +768,8 @@ def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k:
     Ns, dims, N_dims : optional overrides of the sweeps.
     runs_fast, runs_solver : int
         Timed repetitions of the closed-form paths and of the solver paths (median reported).
+    report_vs_checks : bool, optional
+        Time ``report --all`` against the checks (:func:`measure_report_vs_checks`); default: not in quick mode.
     """
     from lqt_verify.solvers.ocp import available_solvers
 
@@ -733,7 +789,11 @@ def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k:
     if not (quick or skip_100k):
         log(f"centered QP at N = {N_100K} (subprocess)")
         extra = run_isolated({"group": "qp100k", "N": N_100K}, isolate=isolate, timeout=3600)
-    ratios, targets = ratios_and_targets(sN, extra)
+    report = None
+    if report_vs_checks if report_vs_checks is not None else not quick:
+        log("report --all (one job) against the checks alone, every built-in variant")
+        report = measure_report_vs_checks(log=log)
+    ratios, targets = ratios_and_targets(sN, extra, report)
     return {
         "meta": {"when": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": f"{platform.machine()}, "
                  f"{os.cpu_count()} cores, {platform.platform()}", "python": platform.python_version(),
@@ -743,6 +803,7 @@ def run_benchmarks(*, quick: bool = False, solvers=("osqp", "hpipm"), skip_100k:
         "sweep_N": _sweep_dict(sN, "time vs N — quadrotor (n = 10, m = 4, r = 4)"),
         "sweep_n": _sweep_dict(sn, f"time vs n — random systems (m = 4, r = min(4, n), N = {N_dims})"),
         "qp_100k": extra,
+        "report_vs_checks": report,
         "ratios": {"growth": ratios["growth"],
                    "qp_over_closed": {p: {str(k): v for k, v in d.items()} for p, d in ratios["qp_over_closed"].items()},
                    "compile_over_solve": {p: {str(k): v for k, v in d.items()}

@@ -40,8 +40,13 @@ def figure_to_svg(fig) -> str:
     plt = pyplot()
     buf = io.StringIO()
     salt = f"lqt{next(_counter)}x{id(fig):x}"
-    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": salt}):
+    # set and restore the two SVG parameters directly: rc_context deep-copies every rcParam per figure
+    old = {k: matplotlib.rcParams[k] for k in ("svg.fonttype", "svg.hashsalt")}
+    matplotlib.rcParams.update({"svg.fonttype": "none", "svg.hashsalt": salt})
+    try:
         fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})
+    finally:
+        matplotlib.rcParams.update(old)
     plt.close(fig)
     text = buf.getvalue()
     start = text.find("<svg")
@@ -103,7 +108,7 @@ def eigenvalue_plot(groups: Mapping[str, Sequence[complex]], *, title: str = "Ei
     ax.set_ylabel("Im z")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.15, right=0.97, top=0.92, bottom=0.11)  # fixed margins: see tracking_plot
     return figure_to_svg(fig)
 
 
