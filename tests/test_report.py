@@ -269,3 +269,29 @@ def test_certificate_table_grades_12_as_design_does():
     raw = rows["cond(I − A + B Kx), raw"]
     assert raw["passed"] is None and raw["tolerance"] is None
     assert all(c["passed"] in (True, None) for c in rows.values()), rows
+
+
+def test_index_survives_a_single_model_report_into_the_same_folder(tmp_path, capsys):
+    """issue 14: `report --variant X --out DIR` keeps listing every report already in DIR (built from their JSON)."""
+    from lqt_verify.outputs import cli
+
+    out = tmp_path / "out"
+    bad = tmp_path / "bad.toml"
+    dump_model({"name": "broken"}, bad)
+    generate_reports([ModelSpec("variant", "double-integrator"), ModelSpec("variant", "dc-motor"),
+                      ModelSpec("model", str(bad))], out, only=[], jobs=1, command="pytest")
+    (out / "summary.json").write_text('{"systems": 3}')  # a JSON that is not a report is ignored
+    assert cli.main(["report", "--variant", "quadrotor", "--out", str(out), "--only", "rank_F", "--jobs", "1"]) == 0
+    capsys.readouterr()
+    listed = [s["stem"] for s in json.loads((out / "index.json").read_text())]
+    assert listed == ["double-integrator", "dc-motor", "bad", "quadrotor"]
+    index = _parse(out / "index.html")
+    links = {a.get("href") for tag, a in index.tags if tag == "a"}
+    assert {"double-integrator.html", "dc-motor.html", "bad.html", "quadrotor.html"} <= links
+    # the re-run of one model replaces its own entry, and its new verdicts are the ones listed
+    assert cli.main(["report", "--variant", "double-integrator", "--out", str(out), "--only", "rank_F",
+                     "--jobs", "1"]) == 0
+    entries = {s["stem"]: s for s in json.loads((out / "index.json").read_text())}
+    assert list(entries) == listed
+    assert set(entries["double-integrator"]["verdicts"]) == {"rank_F"}
+    assert entries["bad"]["error"]

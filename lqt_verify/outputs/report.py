@@ -33,7 +33,7 @@ from ..results import (CONDITIONAL, CONFIRMED, ERROR, KINDS, NOT_APPLICABLE, NOT
                       CheckResult, to_jsonable)
 
 __all__ = ["ReportSummary", "atomic_write_text", "safe_stem", "provenance", "variant_meta", "render_report",
-           "write_report", "render_error_page", "render_index", "write_index", "preload", "SIM_SEED"]
+           "write_report", "render_error_page", "render_index", "write_index", "reports_in_dir", "preload", "SIM_SEED"]
 
 #: seed of :func:`~lqt_verify.simulation.simulate` for the report's tracking plots (estimator noise)
 SIM_SEED = 0
@@ -477,11 +477,75 @@ def render_index(summaries: Sequence[ReportSummary], *, command: str | None = No
                             seconds=seconds, counts=_counts, paper_level=paper_level)
 
 
+def _summary_from_report_json(path: Path) -> ReportSummary | None:
+    """The index entry of a report from its ``<stem>.json`` (None when the file is not a report's JSON)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not (isinstance(data, dict) and isinstance(data.get("variant"), dict)
+            and isinstance(data.get("results"), list)):
+        return None
+    meta, stem = data["variant"], path.stem
+    try:
+        results = [r for r in data["results"] if isinstance(r, dict) and r.get("verdict") in VERDICTS]
+        return ReportSummary(name=str(meta.get("name", stem)), stem=stem, description=str(meta.get("description", "")),
+                             case=str(meta.get("case", "")), verdicts={str(r["id"]): r["verdict"] for r in results},
+                             html=f"{stem}.html" if (path.parent / f"{stem}.html").is_file() else None,
+                             json=path.name, paper_level=[str(r["id"]) for r in results if r.get("paper_level")])
+    except (KeyError, TypeError):
+        return None
+
+
+def reports_in_dir(out_dir, summaries: Sequence[ReportSummary] = ()) -> list[ReportSummary]:
+    """Every report in ``out_dir``: ``summaries`` (just written) merged with the reports already there.
+
+    The reports already there are read from their ``<stem>.json`` files (and, for a model that failed as a
+    whole and has no JSON, from the previous ``index.json`` while its page still exists). The order is the
+    previous index's, then the new models, then reports found only by their JSON; a just-written summary
+    replaces the entry with the same stem.
+    """
+    out_dir = Path(out_dir)
+    fresh = {s.stem: s for s in summaries}
+    found: dict[str, ReportSummary] = {}
+    try:
+        previous = json.loads((out_dir / "index.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        previous = []
+    for entry in previous if isinstance(previous, list) else []:
+        if not isinstance(entry, dict) or not isinstance(entry.get("stem"), str):
+            continue
+        stem = entry["stem"]
+        js = out_dir / f"{stem}.json"
+        s = _summary_from_report_json(js) if js.is_file() else None
+        if s is None and entry.get("error") and (out_dir / f"{stem}.html").is_file():
+            s = ReportSummary(name=str(entry.get("name", stem)), stem=stem, error=str(entry["error"]),
+                              html=f"{stem}.html", description=str(entry.get("description", "")),
+                              case=str(entry.get("case", "")))
+        if s is not None:
+            found[stem] = s
+    merged = [fresh.get(stem, s) for stem, s in found.items()]
+    merged += [s for stem, s in fresh.items() if stem not in found]
+    listed = {s.stem for s in merged}
+    for js in sorted(out_dir.glob("*.json")):  # reports written by a run whose index was lost
+        if js.stem != "index" and js.stem not in listed:
+            s = _summary_from_report_json(js)
+            if s is not None:
+                merged.append(s)
+    return merged
+
+
 def write_index(summaries: Sequence[ReportSummary], out_dir, *, command: str | None = None,
-                seconds: float | None = None) -> Path:
-    """Write ``index.html`` (and ``index.json`` with the summaries) atomically into ``out_dir``."""
+                seconds: float | None = None, merge: bool = True) -> Path:
+    """Write ``index.html`` (and ``index.json`` with the summaries) atomically into ``out_dir``.
+
+    With ``merge`` (the default) the index lists every report in ``out_dir`` (:func:`reports_in_dir`): a
+    single-model report written into a folder of reports never unlinks the others.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if merge:
+        summaries = reports_in_dir(out_dir, summaries)
     html = render_index(summaries, command=command, seconds=seconds)
     atomic_write_text(out_dir / "index.json", json.dumps([s.as_dict() for s in summaries], indent=1))
     return atomic_write_text(out_dir / "index.html", html)
