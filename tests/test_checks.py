@@ -259,3 +259,26 @@ def test_structure_claim_verdict_matches_the_recursion(name):
     scale = max(float(np.abs(ua).max()), float(np.abs(ub).max()), np.finfo(float).tiny)
     differs = np.abs(ua - ub).max() / scale > 1e-6
     assert res.verdict == (REFUTED if differs else CONFIRMED), np.abs(ua - ub).max() / scale
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_eq9_notation_verdict_matches_the_printed_formula(name):
+    """(9) as printed uses the measured C: predict the verdict with python-control's P and the paper's own form
+    R^-1 Bᵀ [I + P B R^-1 Bᵀ]^-1 (not the check's stable form): refuted iff C has other rows than C_r or the
+    printed K_Q differs from the one with C_r."""
+    res = results(name)["eq9_KQ_notation"]
+    v = variant(name)
+    p = v.problem
+    if p.C is None or not _design_exists(name):
+        assert res.verdict == NOT_APPLICABLE
+        return
+    if p.C.shape[0] != p.r:
+        assert res.verdict == REFUTED, res.reason
+        return
+    _, P, _ = control.dlqr(p.A, p.B, p.Q, p.R)
+    Rinv = np.linalg.inv(p.R)
+    RB = Rinv @ p.B.T @ np.linalg.inv(np.eye(p.n) + P @ p.B @ Rinv @ p.B.T)
+    KQ_C = RB @ p.Q @ p.C.T @ np.linalg.inv(p.C @ p.C.T)
+    KQ_Cr = RB @ p.Q @ p.Cr.T @ np.linalg.inv(p.Cr @ p.Cr.T)
+    differs = np.linalg.norm(KQ_C - KQ_Cr) > 1e-6 * np.linalg.norm(KQ_Cr)
+    assert res.verdict == (REFUTED if differs else CONFIRMED), res.reason
