@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CONFIRMED", "REFUTED", "CONDITIONAL", "NOT_APPLICABLE", "NOT_REPRODUCIBLE", "ERROR", "VERDICTS",
+__all__ = ["CONFIRMED", "REFUTED", "CONDITIONAL", "NOT_APPLICABLE", "NOT_REPRODUCIBLE", "ERROR", "ANALYSIS", "VERDICTS",
            "KINDS", "PAPER_LEVEL_KINDS", "CLAIM_KINDS", "register_kind", "Measurement", "CheckResult", "perturbed", "to_jsonable"]
 
 CONFIRMED = "confirmed"
@@ -22,7 +22,10 @@ NOT_APPLICABLE = "not-applicable"
 #: unpublished). A stand-in model cannot refute it: its numbers are reported as information beside the paper's.
 NOT_REPRODUCIBLE = "not-reproducible"
 ERROR = "error"
-VERDICTS = (CONFIRMED, REFUTED, CONDITIONAL, NOT_APPLICABLE, NOT_REPRODUCIBLE, ERROR)
+#: no verdict: an analysis beyond the paper (kind ``analysis``) reports measured numbers and plots, it grades no
+#: claim; summary counts keep it apart from the claims and ``lqt-verify check``'s exit code ignores it
+ANALYSIS = "analysis"
+VERDICTS = (CONFIRMED, REFUTED, CONDITIONAL, NOT_APPLICABLE, NOT_REPRODUCIBLE, ERROR, ANALYSIS)
 
 #: What a claim is, declared with its check (``@check(..., kind=...)``): id -> meaning. A refutation of a claim of
 #: kind ``theorem`` is a false theorem, of kind ``hypothesis`` a missing hypothesis; ``notation`` findings are
@@ -34,6 +37,8 @@ KINDS = {
     "notation": "notation, wording or a typo: model-independent, a paper-level finding reported once",
     "example": "a statement about the paper's own example (Section VI, Table I)",
     "beyond": "analysis beyond the paper (a cross-check or a quantity the paper does not claim)",
+    "analysis": "a measurement beyond the paper with no claim and no verdict (verdict 'analysis'): robustness, "
+                "disturbances, input limits, preview length",
 }
 #: kinds whose findings are paper-level (model-independent): never a per-model refutation
 PAPER_LEVEL_KINDS = frozenset({"notation"})
