@@ -295,3 +295,15 @@ def test_index_survives_a_single_model_report_into_the_same_folder(tmp_path, cap
     assert list(entries) == listed
     assert set(entries["double-integrator"]["verdicts"]) == {"rank_F"}
     assert entries["bad"]["error"]
+
+
+@pytest.mark.parametrize("name, words, absent", [
+    ("washout-zero-at-1", ["rank F = 0 of 1", "does not exist"], "invertible"),
+    ("double-integrator", ["invertible", "rank F = 1 of 1"], "does not exist"),
+    ("quadruple-tank-overactuated", ["r = 1 < m = 2", "pinv"], "does not exist")])
+def test_case_prose_comes_from_the_measured_F(name, words, absent):
+    """issue 14: the report's case sentence says what F is on this model (the washout's F = 0 is not 'invertible')."""
+    from lqt_verify.evaluation import Evaluation
+
+    text = report._case_text(Evaluation(get_variant(name)))
+    assert all(w in text for w in words) and absent not in text, text

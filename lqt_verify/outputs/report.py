@@ -188,10 +188,35 @@ def _plot_or_error(fn, *args, **kwargs) -> dict:
 
 
 # ---------------------------------------------------------------------- report context
-_CASE_TEXT = {"square": "r = m: F is square and invertible, K_S = K_Q − F⁻¹ (case 1 of Section IV)",
-              "over": "r > m: more tracked outputs than inputs, least-squares K_S = K_Q − (FᵀF)⁻¹Fᵀ (case 2); "
-                      "a steady-state error (23) is expected",
-              "under": "r < m: fewer tracked outputs than inputs, K_S = K_Q − pinv(F) (case 3)"}
+def _case_text(ev) -> str:
+    """The case of Section IV and what F of (14) is *on this model*, from measured facts (rank, σ, cond)."""
+    p = ev.problem
+    law = {"square": "K_S = K_Q − F⁻¹ (case 1 of Section IV)",
+           "over": "least-squares K_S = K_Q − (FᵀF)⁻¹Fᵀ (case 2); a steady-state error (23) is expected",
+           "under": "K_S = K_Q − pinv(F) (case 3)"}[p.case]
+    shape = {"square": f"r = m = {p.r}: F is square ({p.r} × {p.m})",
+             "over": f"r = {p.r} > m = {p.m}: more tracked outputs than inputs, F is {p.r} × {p.m}",
+             "under": f"r = {p.r} < m = {p.m}: fewer tracked outputs than inputs, F is {p.r} × {p.m}"}[p.case]
+    want = min(p.r, p.m)
+    if ev.tracker_error is None:
+        c = ev.tracker.certificates
+        sv = np.asarray(c.singular_values_F, dtype=float)
+        facts = (f"rank F = {c.rank_F} of {want} (σ_min(F) = {_fmt(float(sv.min()) if sv.size else 0.0)}, "
+                 f"cond F = {_fmt(c.cond_F)})")
+        full = c.rank_F == want
+        what = ("invertible" if p.case == "square" else "of full rank") if full else "rank deficient"
+        return f"{shape}, {what}: {facts}; {law}"
+    F = None if ev.regulator_error is not None else ev.regulator.F
+    if F is None:
+        return f"{shape}, but F does not exist here: I − φ of (12) is singular ({type(ev.tracker_error).__name__}); " \
+               f"no K_S can be built ({law})"
+    try:
+        rank, sv, _thr = ev.regulator.rank_F()
+        facts = f"rank F = {rank} of {want}, σ_max(F) = {_fmt(float(np.max(sv)) if np.size(sv) else 0.0)}"
+    except Exception:  # noqa: BLE001 - the facts are optional, the error is shown anyway
+        facts = f"‖F‖₂ = {_fmt(float(np.linalg.norm(F, 2)))}"
+    return f"{shape}, but not of full rank here ({facts}): {law} does not exist, the design stops " \
+           f"({type(ev.tracker_error).__name__})"
 
 
 def _design_section(ev) -> dict:
@@ -379,7 +404,7 @@ def render_report(model, results: Sequence[CheckResult], *, command: str | None 
     ctx = {
         "v": variant,
         "p": p,
-        "case_text": _CASE_TEXT[p.case],
+        "case_text": _case_text(ev),
         "matrices": [(name, _matrix_text(M), np.shape(M)) for name, M in matrices],
         "weights": [("Q1", _weight_text(p.Q1)), ("Q2", _weight_text(p.Q2)), ("R", _weight_text(p.R))],
         "design": des,
