@@ -47,7 +47,8 @@ from ..problem import TrackingProblem
 from ..references import constant, ramp, ramp_then_hold, sinusoid, step
 from .variants import Variant, register, registered
 
-__all__ = ["invariant_zeros", "settling_horizon", "quadrotor_continuous", "get_variant", "variant_names", "all_variants"]
+__all__ = ["invariant_zeros", "settling_horizon", "quadrotor_continuous", "get_variant", "variant_names", "all_variants",
+           "PHYSICAL_PARAMETERS", "physical_plant"]
 
 
 # ============================================================================ helpers
@@ -128,16 +129,19 @@ _QUAD_DT = 0.05
 _QUAD_K = 400  # 20 s, the length of the paper's run (Figs. 1–2)
 
 
-def quadrotor_continuous() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def quadrotor_continuous(*, mass: float = 0.468, Ixx: float = 4.856e-3, Iyy: float = 4.856e-3, Izz: float = 8.801e-3,
+                         drag: float = 0.25) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Continuous hover linearization ``(A, B, Cr, C)`` of the quadrotor stand-in (NED, body axes).
 
     State order of the paper, x = [Z, u, v, w, P, Q, R, φ, θ, ψ]; inputs [δpitch, δroll, δyaw, δT]
     (torques in N·m, thrust deviation in N); tracked outputs [u, v, Z, ψ]; measured outputs
     [f_x, f_y, f_z, h, P, Q, R, ψ] (accelerometer specific force, thrust-compensated f_z,
-    altitude h = −Z, gyros, heading). Parameters of Luukkonen (2011).
+    altitude h = −Z, gyros, heading). Parameters of Luukkonen (2011): the keyword defaults (mass in kg,
+    inertias in kg·m², isotropic translational drag Ax = Ay = Az in kg/s); other values give the
+    perturbed plants of a mismatch study (:data:`PHYSICAL_PARAMETERS`).
     """
-    m, Ixx, Iyy, Izz = 0.468, 4.856e-3, 4.856e-3, 8.801e-3
-    Ax = Ay = Az = 0.25
+    m = mass
+    Ax = Ay = Az = drag
     g = 9.81
     iZ, iu, iv, iw, iP, iQ, iR, iph, ith, ips = range(10)
     A = np.zeros((10, 10))
@@ -162,8 +166,8 @@ def quadrotor_continuous() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
     return A, B, Cr, C
 
 
-def _quadrotor_problem(name: str) -> TrackingProblem:
-    A, B, Cr, C = quadrotor_continuous()
+def _quadrotor_problem(name: str, **params) -> TrackingProblem:
+    A, B, Cr, C = quadrotor_continuous(**params)
     return TrackingProblem.from_continuous(
         A, B, Cr, C=C, dt=_QUAD_DT,
         Q1=[0, 0, 0, 1, 820, 820, 50, 135, 135, 0], Q2=[1000, 100, 100, 10000], R=1e-6 * np.ones(4),
@@ -213,9 +217,11 @@ _QUAD_NOTES_COMMON = (
 
 
 @register("quadrotor")
-def quadrotor() -> Variant:
-    """The paper's example (Section VI), stand-in model; estimator (24) by pole placement."""
-    p = _quadrotor_problem("quadrotor")
+def quadrotor(**params) -> Variant:
+    """The paper's example (Section VI), stand-in model; estimator (24) by pole placement.
+
+    ``params``: physical parameters of :func:`quadrotor_continuous` (mass, Ixx, Iyy, Izz, drag)."""
+    p = _quadrotor_problem("quadrotor", **params)
     K = _QUAD_K
     poles = np.linspace(0.5, 0.6, p.n)
     est = estimator_from_poles(p, poles)
@@ -232,9 +238,10 @@ def quadrotor() -> Variant:
 
 
 @register("quadrotor-kalman")
-def quadrotor_kalman() -> Variant:
-    """The quadrotor stand-in with a steady-state Kalman filter and sensor/process noise."""
-    p = _quadrotor_problem("quadrotor-kalman")
+def quadrotor_kalman(**params) -> Variant:
+    """The quadrotor stand-in with a steady-state Kalman filter and sensor/process noise (``params``: as
+    :func:`quadrotor`)."""
+    p = _quadrotor_problem("quadrotor-kalman", **params)
     K = _QUAD_K
     # measurement noise standard deviations: accelerometers 0.05 m/s^2, altimeter 0.02 m,
     # gyros 0.01 rad/s, heading 0.01 rad
@@ -268,11 +275,17 @@ _TANK_AREA = (28.0, 32.0, 28.0, 32.0)  # A1..A4 in cm^2
 _TANK_KC = 0.50  # V/cm
 
 
-def _tank_continuous(T, k, gamma) -> tuple[np.ndarray, np.ndarray]:
-    """Johansson's linearized model (his eq. for dx/dt), deviations from the operating point."""
-    A1, A2, A3, A4 = _TANK_AREA
+def _tank_continuous(T, k, gamma, *, A1=None, A2=None, A3=None, A4=None, k1=None, k2=None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Johansson's linearized model (his eq. for dx/dt), deviations from the operating point.
+
+    Keyword parameters (default: Johansson's values) override the tank areas A1..A4 (cm²) and the pump
+    gains k1, k2 (cm³/(V s)); the time constants T stay those of the operating point."""
+    areas = [a if a is not None else d for a, d in zip((A1, A2, A3, A4), _TANK_AREA)]
+    A1, A2, A3, A4 = areas
     T1, T2, T3, T4 = T
-    k1, k2 = k
+    k1 = k[0] if k1 is None else k1
+    k2 = k[1] if k2 is None else k2
     g1, g2 = gamma
     A = np.array([[-1 / T1, 0, A3 / (A1 * T3), 0],
                   [0, -1 / T2, 0, A4 / (A2 * T4)],
@@ -298,8 +311,8 @@ _TANK_VERIFY = (
     "inputs pump-voltage deviations (V). ")
 
 
-def _tank_problem(name, op, *, Cr, Q1, Q2, R, description) -> TrackingProblem:
-    A, B = _tank_continuous(**op)
+def _tank_problem(name, op, *, Cr, Q1, Q2, R, description, params=None) -> TrackingProblem:
+    A, B = _tank_continuous(**op, **(params or {}))
     C = _TANK_KC * np.eye(4)[:2]  # Johansson's measured outputs y = kc (h1, h2) in V
     return TrackingProblem.from_continuous(
         A, B, Cr, C=C, dt=_TANK_DT, Q1=Q1, Q2=Q2, R=R, name=name, description=description,
@@ -308,9 +321,11 @@ def _tank_problem(name, op, *, Cr, Q1, Q2, R, description) -> TrackingProblem:
 
 
 @register("quadruple-tank")
-def quadruple_tank() -> Variant:
-    """Johansson's quadruple tank at the minimum-phase point P−, both lower levels tracked (r = m = 2)."""
-    p = _tank_problem("quadruple-tank", _P_MINUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1],
+def quadruple_tank(**params) -> Variant:
+    """Johansson's quadruple tank at the minimum-phase point P−, both lower levels tracked (r = m = 2).
+
+    ``params``: tank areas A1..A4 and pump gains k1, k2 (see :func:`_tank_continuous`)."""
+    p = _tank_problem("quadruple-tank", _P_MINUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1], params=params,
                       description="quadruple-tank process, minimum-phase P-, ZOH 5 s")
     K = settling_horizon(p)
     est = estimator_from_poles(p, np.array([0.5, 0.55, 0.6, 0.65]))
@@ -329,9 +344,10 @@ def quadruple_tank() -> Variant:
 
 
 @register("quadruple-tank-overactuated")
-def quadruple_tank_overactuated() -> Variant:
-    """Quadruple tank P−, only h1 tracked with both pumps: r = 1 < m = 2 (pinv case of (14))."""
-    p = _tank_problem("quadruple-tank-overactuated", _P_MINUS, Cr=np.eye(4)[:1], Q1=[0, 1, 1, 1], Q2=[10],
+def quadruple_tank_overactuated(**params) -> Variant:
+    """Quadruple tank P−, only h1 tracked with both pumps: r = 1 < m = 2 (pinv case of (14)); ``params`` as
+    :func:`quadruple_tank`."""
+    p = _tank_problem("quadruple-tank-overactuated", _P_MINUS, Cr=np.eye(4)[:1], Q1=[0, 1, 1, 1], Q2=[10], params=params,
                       R=[1, 1], description="quadruple-tank P-, level 1 tracked with both pumps (r < m)")
     K = settling_horizon(p)
     return Variant(
@@ -347,9 +363,10 @@ def quadruple_tank_overactuated() -> Variant:
 
 
 @register("quadruple-tank-nmp")
-def quadruple_tank_nmp() -> Variant:
-    """Johansson's quadruple tank at the non-minimum-phase point P+ (γ1 + γ2 < 1)."""
-    p = _tank_problem("quadruple-tank-nmp", _P_PLUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1],
+def quadruple_tank_nmp(**params) -> Variant:
+    """Johansson's quadruple tank at the non-minimum-phase point P+ (γ1 + γ2 < 1); ``params`` as
+    :func:`quadruple_tank`."""
+    p = _tank_problem("quadruple-tank-nmp", _P_PLUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1], params=params,
                       description="quadruple-tank process, non-minimum-phase P+, ZOH 5 s")
     K = settling_horizon(p)
     z = invariant_zeros(p.A, p.B, p.Cr)
@@ -379,14 +396,14 @@ _CART_DT = 0.02
 _CART_STATES = ("x", "x_dot", "theta", "theta_dot")
 
 
-def _cartpole_continuous() -> tuple[np.ndarray, np.ndarray]:
+def _cartpole_continuous(*, mc: float = 1.0, mp: float = 0.1, l: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """Upright linearization of the frictionless cart-pole of Barto et al. / Florian.
 
     θ̈ = (g sinθ + cosθ (−F − m_p l θ̇² sinθ)/M) / (l (4/3 − m_p cos²θ / M)),
     ẍ = (F + m_p l (θ̇² sinθ − θ̈ cosθ)) / M, M = m_c + m_p; at θ = 0 (θ positive clockwise as in
     Barto et al., so a positive force decreases θ̈).
     """
-    mc, mp, l, g = 1.0, 0.1, 0.5, 9.8
+    g = 9.8  # cart mass mc, pole mass mp (kg), pole half-length l (m): keyword parameters
     M = mc + mp
     den = l * (4.0 / 3.0 - mp / M)
     a_th_th = g / den            # ∂θ̈/∂θ
@@ -406,9 +423,9 @@ _CART_NOTES = ("Cart 1.0 kg, pole 0.1 kg, pole half-length 0.5 m, g = 9.8 m/s^2 
 
 
 @register("cartpole")
-def cartpole() -> Variant:
-    """Cart-pole upright, cart position tracked (r = m = 1): open-loop unstable plant."""
-    A, B = _cartpole_continuous()
+def cartpole(**params) -> Variant:
+    """Cart-pole upright, cart position tracked (r = m = 1): open-loop unstable plant (``params``: mc, mp, l)."""
+    A, B = _cartpole_continuous(**params)
     C = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
     p = TrackingProblem.from_continuous(A, B, [[1.0, 0, 0, 0]], C=C, dt=_CART_DT, Q1=[0, 1, 10, 1], Q2=[10],
                                         R=[0.1], name="cartpole", description="cart-pole upright, cart position",
@@ -428,9 +445,9 @@ def cartpole() -> Variant:
 
 
 @register("cartpole-underactuated")
-def cartpole_underactuated() -> Variant:
+def cartpole_underactuated(**params) -> Variant:
     """Cart-pole: cart position AND pole angle tracked with one force (r = 2 > m = 1): (23) applies."""
-    A, B = _cartpole_continuous()
+    A, B = _cartpole_continuous(**params)
     p = TrackingProblem.from_continuous(A, B, [[1.0, 0, 0, 0], [0, 0, 1.0, 0]], dt=_CART_DT, Q1=[0, 1, 0, 1],
                                         Q2=[10, 10], R=[0.1], name="cartpole-underactuated",
                                         description="cart-pole upright, position and angle tracked (r > m)",
@@ -452,11 +469,11 @@ def cartpole_underactuated() -> Variant:
 
 # ============================================================================ double integrator
 @register("double-integrator")
-def double_integrator() -> Variant:
-    """Double integrator, position tracking (r = m = 1)."""
+def double_integrator(*, mass: float = 1.0) -> Variant:
+    """Double integrator, position tracking (r = m = 1); keyword ``mass`` (kg, default 1)."""
     dt = 0.1
     Ac = np.array([[0.0, 1.0], [0.0, 0.0]])
-    Bc = np.array([[0.0], [1.0]])
+    Bc = np.array([[0.0], [1.0 / mass]])
     p = TrackingProblem.from_continuous(Ac, Bc, [[1.0, 0.0]], dt=dt, Q1=[0, 1], Q2=[10], R=[0.1],
                                         name="double-integrator", description="double integrator, ZOH 0.1 s",
                                         source="textbook double integrator (unit mass, force input)",
@@ -480,9 +497,11 @@ _CTMS = ("W. Messner, D. Tilbury et al., Control Tutorials for MATLAB and Simuli
 
 
 @register("dc-motor")
-def dc_motor() -> Variant:
-    """DC motor speed (CTMS tutorial): states [speed, current], input voltage, tracked speed."""
-    J, b, Km, Ra, La = 0.01, 0.1, 0.01, 1.0, 0.5
+def dc_motor(*, J: float = 0.01, b: float = 0.1, Km: float = 0.01, Ra: float = 1.0, La: float = 0.5) -> Variant:
+    """DC motor speed (CTMS tutorial): states [speed, current], input voltage, tracked speed.
+
+    Keyword parameters (CTMS defaults): rotor inertia J, viscous friction b, motor constant Km, armature
+    resistance Ra and inductance La."""
     Ac = np.array([[-b / J, Km / J], [-Km / La, -Ra / La]])
     Bc = np.array([[0.0], [1.0 / La]])
     dt = 0.05
@@ -688,6 +707,62 @@ def darex_13() -> Variant:
 
 
 # ============================================================================ lookups
+#: The named physical parameters of the catalogue factories, variant -> {parameter: nominal value}: each
+#: factory takes them as keyword arguments (defaults = these values), so ``get_variant``'s models are unchanged
+#: and :func:`physical_plant` builds a perturbed plant for a mismatch study (issue 13, the campaigns of issue 12).
+_QUAD_PARAMS = {"mass": 0.468, "Ixx": 4.856e-3, "Iyy": 4.856e-3, "Izz": 8.801e-3, "drag": 0.25}
+_TANK_PARAMS = {"A1": 28.0, "A2": 32.0, "A3": 28.0, "A4": 32.0}
+PHYSICAL_PARAMETERS: dict[str, dict[str, float]] = {
+    "quadrotor": dict(_QUAD_PARAMS),
+    "quadrotor-kalman": dict(_QUAD_PARAMS),
+    "quadruple-tank": {**_TANK_PARAMS, "k1": _P_MINUS["k"][0], "k2": _P_MINUS["k"][1]},
+    "quadruple-tank-overactuated": {**_TANK_PARAMS, "k1": _P_MINUS["k"][0], "k2": _P_MINUS["k"][1]},
+    "quadruple-tank-nmp": {**_TANK_PARAMS, "k1": _P_PLUS["k"][0], "k2": _P_PLUS["k"][1]},
+    "cartpole": {"mc": 1.0, "mp": 0.1, "l": 0.5},
+    "cartpole-underactuated": {"mc": 1.0, "mp": 0.1, "l": 0.5},
+    "double-integrator": {"mass": 1.0},
+    "dc-motor": {"J": 0.01, "b": 0.1, "Km": 0.01, "Ra": 1.0, "La": 0.5},
+}
+
+
+def physical_plant(name: str, *, like: TrackingProblem | None = None, **params) -> TrackingProblem:
+    """The plant (A′, B′, C_r, C, weights) of catalogue variant ``name`` with physical parameters ``params``
+    (others nominal), built as its factory builds it but without designing anything (no DARE, no estimator).
+    ``like``: the design problem whose C_r, C, weights and sample time the plant keeps (default: the nominal
+    variant's, which costs one design of the nominal model).
+
+    Raises
+    ------
+    InputError
+        ``name`` has no named physical parameters (see :data:`PHYSICAL_PARAMETERS`), or an unknown parameter
+        or a non-positive value is given.
+    """
+    known = PHYSICAL_PARAMETERS.get(name)
+    if known is None:
+        raise InputError(f"variant: expected one with physical parameters {sorted(PHYSICAL_PARAMETERS)}, found {name!r}")
+    bad = [k for k in params if k not in known]
+    if bad:
+        raise InputError(f"{name} parameters: expected some of {sorted(known)}, found {bad}")
+    for k, val in params.items():
+        if not (np.isfinite(val) and val > 0):
+            raise InputError(f"{name} parameter {k}: expected a positive finite number, found {val!r}")
+    q = registered()[name]().problem if like is None else like
+    if name.startswith("quadrotor"):
+        A, B, _, _ = quadrotor_continuous(**params)
+    elif name.startswith("quadruple-tank"):
+        A, B = _tank_continuous(**(_P_PLUS if name.endswith("nmp") else _P_MINUS), **params)
+    elif name.startswith("cartpole"):
+        A, B = _cartpole_continuous(**params)
+    elif name == "double-integrator":
+        A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0 / params.get("mass", 1.0)]])
+    else:  # dc-motor
+        pr = {**known, **params}
+        A = np.array([[-pr["b"] / pr["J"], pr["Km"] / pr["J"]], [-pr["Km"] / pr["La"], -pr["Ra"] / pr["La"]]])
+        B = np.array([[0.0], [1.0 / pr["La"]]])
+    return TrackingProblem.from_continuous(A, B, q.Cr, C=q.C, dt=q.dt, Q1=q.Q1, Q2=q.Q2, R=q.R,
+                                           name=f"{name} (perturbed)")
+
+
 def variant_names() -> list[str]:
     """Names of the built-in variants, in registration order."""
     return list(registered())
