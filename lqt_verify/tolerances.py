@@ -178,3 +178,6 @@ FH_FILTER_RTOL = 1e-12
 #: where that a priori bound is above FH_FILTER_RTOL but below this (propagate certainly accurate to far better
 #: than 100 %), one or two refinement corrections are computed and their size is used as the error estimate
 FH_FILTER_GUARD = 1e-6
+
+#: the smallest positive normal double: a floor for denominators and log-plot values (never a tolerance)
+TINY = float(np.finfo(float).tiny)

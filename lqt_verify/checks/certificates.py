@@ -101,7 +101,7 @@ def eq12_nonsingular(variant, res, d):
                      "not of the paper's claim")
     det = float(np.linalg.det(M))
     charpoly_at_1 = float(np.real(np.prod(1.0 - lam)))
-    consistent = res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), 1e-300),
+    consistent = res.measure("|det(I − φ) − Π(1 − λ_i)| / |det(I − φ)|", abs(det - charpoly_at_1) / max(abs(det), tol.TINY),
                              tol.FORMULA_RTOL * p.n * ceq,
                              note="(12): det(zI − φ) at z = 1 from the eigenvalues vs the determinant")
     res.measure("φ_c(1) = det(I − A + B Kx)", det, relation="info")

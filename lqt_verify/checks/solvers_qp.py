@@ -103,13 +103,16 @@ def _accuracy_error(res, accuracy) -> bool:
     return bool(bad)
 
 
-def _confirm_or_error(res) -> None:
-    """``confirmed`` needs every graded measurement to pass: demote to ``error`` otherwise."""
+def _confirm(res, reason: str) -> None:
+    """Decide ``confirmed`` with ``reason`` — which needs every graded measurement to pass. If one failed, the
+    verdict logic and the numbers disagree, which says nothing about the paper: ``error``, with the numbers."""
     bad = _failed(res.measurements)
-    if res.verdict == CONFIRMED and bad:
+    if bad:
         res.verdict = ERROR
-        res.reason = "a graded measurement failed although the verdict logic found the claim holds: " + \
-            _describe(bad)
+        res.reason = "a graded measurement failed although the verdict logic found the claim holds: " + _describe(bad)
+    else:
+        res.verdict = CONFIRMED
+        res.reason = reason
 
 
 @check("ih_vs_centered_qp", claim="For a constant reference, law (15) is the LQ-optimal controller about its "
@@ -186,11 +189,9 @@ def ih_vs_centered_qp(variant, res, t):
         res.verdict = REFUTED
         res.reason = note_case + "the centered QP does not reproduce law (15): " + _describe(bad)
     else:
-        res.verdict = CONFIRMED
-        res.reason = note_case + (
+        _confirm(res, note_case + (
             f"centered QP = law (15): early max|Δu| / u-scale falls {du_eq[0]:.2e} → {du_eq[-1]:.2e} "
-            f"over N = {hs[0]} … {hs[-1]}; with terminal cost P it is {du_c[0]:.2e} at N = {Nc}")
-    _confirm_or_error(res)
+            f"over N = {hs[0]} … {hs[-1]}; with terminal cost P it is {du_c[0]:.2e} at N = {Nc}"))
     prof = np.maximum(np.asarray(ag.du_profile) * ag.scale / usc, 1e-18)
     res.details["plots"] = [{
         "title": f"|u_QP,k − u_(15),k| / u-scale, N = {hs[-1]} (terminal x_N = x∞; zeros drawn at 1e-18)",
@@ -303,13 +304,12 @@ def literal_cost_8(variant, res, t):
                       f"(slope {L.slopes[-1]:.6g}, J_c(N_max) = {L.Jc_qp[-1]:.10g}, J_c(law) = {L.Jc_law:.10g})")
         return res
     if predicted == "bounded-optimal":
-        res.verdict = CONFIRMED
         qs = float(np.linalg.norm(np.concatenate([cond.q, cond.s])))
         trivial = qs <= tol.ROUNDOFF_RTOL * max(cond.scale, np.finfo(float).tiny)
         why = ("; it holds here only because the linear terms vanish: u∞ = 0 and ȳ∞ = C̄x∞ = 0 (Q1ȳ∞ = 0, Ru∞ = 0, "
                "‖[q; s]‖ = {:.2g}), a property of this model and reference, not evidence for the general claim"
                .format(qs) if trivial else "")
-        res.reason = (f"(8) is bounded (row-space residual {cond.residual:.2e}): J_c(N) → J_c(law) = "
+        _confirm(res, f"(8) is bounded (row-space residual {cond.residual:.2e}): J_c(N) → J_c(law) = "
                       f"{L.Jc_law:.10g} (|J_c({L.horizons[-1]}) − J_c(law)| = {abs(L.Jc_qp[-1] - L.Jc_law):.2e}) "
                       f"and the QP controls converge to (15) ({L.du_early[-1]:.2e})" + why)
         res.details["holds_trivially"] = bool(trivial)
@@ -324,7 +324,6 @@ def literal_cost_8(variant, res, t):
                       f"{cond.predicted_slope:.6g} by the best steady state); {shown}. The linear terms "
                       f"of ℓ do not telescope: row-space residual {cond.residual:.3g} > {cond.tolerance:.0e}. "
                       + _gain_text(cond.predicted_slope, L.Jc_law, variant.horizon))
-    _confirm_or_error(res)
     return res
 
 
@@ -445,8 +444,6 @@ def preview_optimality_gap(variant, res, t):
                       + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_bad) + f" (criterion {crit}); whether that is still 'the same good "
                       "tracking performance' is the paper's judgement, not a threshold of ours")
     else:
-        res.verdict = CONFIRMED
-        res.reason = (f"QP = recursion (7) on every reference; {crit} holds: "
-                      + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_ok))
-    _confirm_or_error(res)
+        _confirm(res, f"QP = recursion (7) on every reference; {crit} holds: "
+                 + ", ".join(f"{n}: {v:.4g}" for n, v in smooth_ok))
     return res

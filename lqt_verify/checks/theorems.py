@@ -135,7 +135,7 @@ def thm1_stability(variant, res, tr):
         if law == "preview":
             res.details["plots"] = [{"title": "Theorem 1: ‖x_k − x∞‖ (preview law)", "kind": "semilogy",
                                      "x": list(range(K + 1)),
-                                     "series": {"‖x_k − x∞‖": np.maximum(errn, 1e-300).tolist(),
+                                     "series": {"‖x_k − x∞‖": np.maximum(errn, tol.TINY).tolist(),
                                                 "ρ^k ‖x_0 − x∞‖": (errn[0] * rho ** np.arange(K + 1)).tolist()},
                                      "xlabel": "k", "ylabel": "norm"}]
     phin = np.linalg.matrix_power(tr.phi, p.n)
@@ -197,7 +197,7 @@ def thm2_zero_error(variant, res, d):
         # (14) has no solution. Every steady state of (10) has C_r x∞ = F·(something) ∈ range F.
         rank, s, thresh = d.rank_F()
         U = np.linalg.svd(d.F)[0][:, :rank]  # orthonormal basis of the numerical range of F
-        dist = float(np.linalg.norm(r_inf - U @ (U.T @ r_inf)) / max(np.linalg.norm(r_inf), 1e-300))
+        dist = float(np.linalg.norm(r_inf - U @ (U.T @ r_inf)) / max(np.linalg.norm(r_inf), tol.TINY))
         res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">")
         m_dist = res.measure("distance of r∞ from range(F), relative", dist, tol.STEADY_STATE_RTOL,
                              note="any feedforward gives C_r x∞ = F M r∞ ∈ range(F): this is the smallest "
@@ -388,7 +388,7 @@ def thm3_separation(variant, res):
     r_inf = variant.r_const
     e_pred = np.zeros(p.r) if p.r <= p.m else steady_state_error(tr, r_inf)  # (23)
     res.measure("‖e_K − e∞‖/‖r∞‖ with the estimator (noise-free)",
-                float(np.linalg.norm(ta.e[-1] - e_pred)) / max(float(np.linalg.norm(r_inf)), 1e-300),
+                float(np.linalg.norm(ta.e[-1] - e_pred)) / max(float(np.linalg.norm(r_inf)), tol.TINY),
                 tol.STEADY_STATE_RTOL * max(1.0, tr.certificates.cond_F))
     # (iv) with noise: same noise realisation, two references -> identical estimation error; mean error
     if est.W is not None or est.V is not None:
@@ -399,7 +399,7 @@ def thm3_separation(variant, res):
         nb = simulate(p, tr, ref_nb, x0_b, estimator=est, xhat0=x0_b, noise=True, seed=7)
         d = np.max(np.linalg.norm(na.estimation_error - nb.estimation_error, axis=1))
         res.measure("noisy: max_k ‖x^e_k(ref a) − x^e_k(ref b)‖ / max‖x^e‖ (same noise)",
-                    float(d) / max(float(np.max(np.linalg.norm(na.estimation_error, axis=1))), 1e-300),
+                    float(d) / max(float(np.max(np.linalg.norm(na.estimation_error, axis=1))), tol.TINY),
                     tol.STEADY_STATE_RTOL)
         tail = na.e[Kn // 4:]
         t = _batch_t(tail, e_pred)
@@ -498,7 +498,7 @@ def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
                               "(runs a/b); separation predicts ≤ the tolerance of the linear case")
     err_size = float(np.max(np.linalg.norm(pa.estimation_error, axis=1)))
     abs_diff = float(np.max(np.linalg.norm(pa.estimation_error - pb.estimation_error, axis=1)))
-    res.measure("[projected estimate] max_k ‖x^e_k(a) − x^e_k(b)‖ / max_k ‖x^e_k(a)‖", abs_diff / max(err_size, 1e-300),
+    res.measure("[projected estimate] max_k ‖x^e_k(a) − x^e_k(b)‖ / max_k ‖x^e_k(a)‖", abs_diff / max(err_size, tol.TINY),
                 relation="info", note="the same difference relative to the size of the estimation error itself")
     res.details["thm3_nonlinear"] = {"clip_level": level.tolist(), "box_lower": pr.lower.tolist(),
                                      "box_upper": pr.upper.tolist(), "violation": pr.violation,
@@ -526,7 +526,7 @@ def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
                   f"measured difference {m_clip.value:.2g}·D). Counterexample to 'any type of state "
                   f"estimator': the estimate of (24) projected onto {box_note}. Same initial estimation error, "
                   f"two references: the estimation errors differ by {d_proj.value:.3g}·D (tolerance {tol.STEADY_STATE_RTOL:g}, met by (24)), i.e. by "
-                  f"{abs_diff / max(err_size, 1e-300):.3g} of the estimation error's own size, so the "
+                  f"{abs_diff / max(err_size, tol.TINY):.3g} of the estimation error's own size, so the "
                   "estimation error depends on the state and the reference.")
     return res
 
