@@ -78,9 +78,7 @@ def propagate(phi, drive, x0) -> np.ndarray:
         drive = v.as_array("drive", drive, ndim=2)
     if drive.shape[1] != n:
         raise ShapeError(f"drive: expected shape (K, {n}), found {drive.shape}")
-    x0 = v.as_array("x0", x0, ndim=1)
-    if x0.shape != (n,):
-        raise ShapeError(f"x0: expected shape ({n},), found {x0.shape}")
+    x0 = v.as_vector("x0", x0, n)
     K = drive.shape[0]
     out = np.empty((K + 1, n))
     out[0] = x0
@@ -239,9 +237,7 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
         raise InputError(f"seed: expected an integer or None, found {type(seed).__name__} {seed!r}")
     ref = as_reference(reference, problem.r)
     K = ref.shape[0] - 1
-    x0 = v.as_array("x0", x0, ndim=1)
-    if x0.shape != (problem.n,):
-        raise ShapeError(f"x0: expected shape ({problem.n},), found {x0.shape}")
+    x0 = v.as_vector("x0", x0, problem.n)
     held = 1 if (law == "preview" and K >= 1) else 0
     A, B = problem.A, problem.B  # the model: the estimator's prediction
     Ap, Bp = plant.A, plant.B  # the plant: the state's propagation
