@@ -1,0 +1,1138 @@
+"""Campaigns: the paper's claims over populations of systems, on dask.distributed (issue 12).
+
+A campaign SPEC (TOML) names populations of models; every system is checked by the registered checks and
+the verdicts are stored, chunk by chunk, as Parquet files. The summaries (counts, refutation rates with 95 %
+Wilson intervals, distributions of the key measurements, counterexamples as model files, ``campaign.html``)
+are computed from the store with pandas.
+
+SPEC layout::
+
+    name = "first"                 # optional
+    seed = 20261215                # the campaign seed (every system's seed derives from it)
+    chunk_size = 25                # systems per task
+    chunk_timeout = 900            # seconds; the systems a chunk has not reached by then are "timed out"
+
+    [checks]
+    only = ["rank_F", "phi_nilpotent"]   # optional (default: every registered check)
+    costly_rate = 0.1                    # sampling rate of the solver-backed checks (default 1)
+    [checks.sample]                      # per-check rates (override costly_rate)
+    literal_cost_8 = 0.05
+
+    [[population]]                 # random systems (Section IV's three cases)
+    family = "random"
+    name = "square"                # optional label
+    count = 1000
+    case = "square"                # "square" (r = m), "over" (r > m), "under" (r < m), or a list of them
+    n = [2, 6]                     # state dimension range (inclusive)
+    m = [1, 3]                     # input dimension range (r follows from the case)
+    kind = ["stable", "unstable", "marginal", "lightly_damped", "sampled"]   # open-loop kinds (drawn uniformly)
+    Q1 = [1e-3, 1e2]               # log-uniform scale ranges of the weights (Q1 = 0 with probability q1_zero)
+    Q2 = [1e-1, 1e3]
+    R = [1e-3, 1e1]
+    q1_zero = 0.25
+    reference = ["step", "ramp_then_hold", "sinusoid"]   # one reference per system, drawn uniformly
+    seed = 7                       # optional: this population's own seed
+
+    [[population]]                 # perturbations of a catalogue variant or a model file
+    family = "perturbation"
+    variant = "dc-motor"           # or model = "examples/dc_motor.toml"
+    count = 200
+    params = { J = 0.1, b = 0.2 }  # named physical parameters of the variant's factory, ± fraction (uniform)
+    relative = 0.05                # or: relative entrywise ΔA/ΔB ∈ ±5 % of the nonzero entries
+
+    [[population]]                 # model files
+    family = "models"
+    paths = ["examples/*.toml"]
+
+Engine: the systems are cut into chunks of ``chunk_size``; a chunk is the task, keyed by (spec hash, chunk
+index), and is a pure function of the spec and its index (each system's random generator is seeded by
+``SeedSequence([seed, population, index])``), so the same spec gives the same verdicts serially, on one
+worker or on many. :func:`run_campaign` runs the chunks in this process (``workers=0``), on an embedded
+``distributed.LocalCluster`` (``workers=N``: N processes, one thread each; default one per core) started and
+closed here, or on an existing cluster (``scheduler="tcp://host:8786"``, started with ``dask scheduler`` and
+``dask worker tcp://host:8786 --nthreads 1``, or by dask-jobqueue / dask-kubernetes). The client writes each
+finished chunk atomically (temporary file, then :func:`os.replace`) as ``store/<spec hash>/chunk-NNNNN.parquet``;
+a chunk recomputed after a worker died overwrites nothing new (same key, same rows), so the store holds every
+system exactly once. ``resume=True`` skips the chunks already stored.
+
+Faults: a check that raises is that check's ``error`` (with the reason) for that system; a system that cannot
+be built (e.g. the DARE has no stabilizing solution) has its ``error_class``; a chunk past ``chunk_timeout``
+records its remaining systems with ``error_class = "ChunkTimeout"``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import hashlib
+import html
+import inspect
+import json
+import math
+import os
+import sys
+import time
+import tomllib
+import warnings as _warnings
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import InputError, LQTError
+
+__all__ = ["SpecError", "CampaignSpec", "SystemSpec", "load_spec", "parse_spec", "models_spec", "spec_hash",
+           "build_system", "run_chunk", "run_campaign", "read_store", "summarize", "wilson_interval",
+           "write_outputs", "store_dir", "expand_model_paths", "checks_for", "CASES", "OPEN_LOOP_KINDS", "FAMILIES", "COSTLY_MODULES", "costly_checks"]
+
+CASES = ("square", "over", "under")
+OPEN_LOOP_KINDS = ("stable", "unstable", "marginal", "lightly_damped", "sampled")
+FAMILIES = ("random", "perturbation", "models")
+REFERENCE_CHOICES = ("step", "ramp", "ramp_then_hold", "sinusoid", "constant")
+#: check modules whose checks call a QP / NLP solver (costly: about 0.1–0.3 s each per system); the others
+#: are certificate and closed-form checks (milliseconds)
+COSTLY_MODULES = ("lqt_verify.checks.solvers_qp", "lqt_verify.checks.solvers_casadi")
+#: longest simulation horizon of a random system (the settling horizon of its closed loop, clipped)
+RANDOM_HORIZON_CAP = 1000
+#: seconds a chunk may run before its remaining systems are recorded as timed out (default)
+DEFAULT_CHUNK_TIMEOUT = 900.0
+DEFAULT_CHUNK_SIZE = 25
+#: characters of a refutation / error reason kept in the store
+REASON_CHARS = 300
+
+
+class SpecError(InputError):
+    """A malformed campaign spec: the message names the key, what was expected and what was found."""
+
+
+# ------------------------------------------------------------------------------ spec
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign spec (see the module docstring); ``data`` is its normalized dictionary."""
+
+    data: dict
+    base_dir: str = "."
+
+    @property
+    def populations(self) -> list[dict]:
+        return self.data["population"]
+
+    @property
+    def seed(self) -> int:
+        return self.data["seed"]
+
+    @property
+    def chunk_size(self) -> int:
+        return self.data["chunk_size"]
+
+    @property
+    def n_systems(self) -> int:
+        return sum(p["count"] for p in self.populations)
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_systems // self.chunk_size)
+
+
+def _err(key: str, expected: str, found) -> SpecError:
+    return SpecError(f"campaign spec: {key}: expected {expected}, found {found!r}")
+
+
+def _int(d: Mapping, key: str, where: str, *, default=None, minimum: int | None = None) -> int:
+    val = d.get(key, default)
+    if isinstance(val, bool) or not isinstance(val, int):
+        raise _err(f"{where}{key}", "an integer", val)
+    if minimum is not None and val < minimum:
+        raise _err(f"{where}{key}", f"an integer >= {minimum}", val)
+    return val
+
+
+def _range(d: Mapping, key: str, where: str, default, *, positive: bool = False, integer: bool = False) -> list:
+    val = d.get(key, default)
+    if isinstance(val, (int, float)) and not isinstance(val, bool):
+        val = [val, val]
+    if (not isinstance(val, list) or len(val) != 2
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in val)):
+        raise _err(f"{where}{key}", "a number or a range [low, high]", val)
+    lo, hi = val
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise _err(f"{where}{key}", "finite bounds with low <= high", val)
+    if positive and lo <= 0:
+        raise _err(f"{where}{key}", "positive bounds (a log-uniform range)", val)
+    if integer and not (float(lo).is_integer() and float(hi).is_integer()):
+        raise _err(f"{where}{key}", "integer bounds", val)
+    return [int(lo), int(hi)] if integer else [float(lo), float(hi)]
+
+
+def _choices(d: Mapping, key: str, where: str, allowed: Sequence[str], default) -> list[str]:
+    val = d.get(key, default)
+    if isinstance(val, str):
+        val = [val]
+    if not isinstance(val, list) or not val or not all(isinstance(x, str) for x in val):
+        raise _err(f"{where}{key}", f"one of {list(allowed)} or a list of them", val)
+    bad = [x for x in val if x not in allowed]
+    if bad:
+        raise _err(f"{where}{key}", f"one of {list(allowed)}", bad[0])
+    return list(val)
+
+
+def _resolve(base: Path, path: str) -> Path:
+    p = Path(path).expanduser()
+    return p if p.is_absolute() else base / p
+
+
+def _parse_population(i: int, pop: Any, base: Path) -> dict:
+    from ..models.modelfile import EXTENSIONS
+
+    where = f"population[{i}]."
+    if not isinstance(pop, Mapping):
+        raise _err(f"population[{i}]", "a table", pop)
+    family = pop.get("family")
+    if family not in FAMILIES:
+        raise _err(f"{where}family", f"one of {list(FAMILIES)}", family)
+    out: dict[str, Any] = {"family": family, "name": str(pop.get("name", f"{family}-{i}"))}
+    known = {"family", "name", "count", "seed"}
+    if "seed" in pop:
+        out["seed"] = _int(pop, "seed", where, minimum=0)
+    if family == "random":
+        known |= {"case", "n", "m", "kind", "Q1", "Q2", "R", "q1_zero", "reference", "dt"}
+        out["count"] = _int(pop, "count", where, minimum=0)
+        out["case"] = _choices(pop, "case", where, CASES, list(CASES))
+        out["n"] = _range(pop, "n", where, [2, 6], integer=True)
+        out["m"] = _range(pop, "m", where, [1, 3], integer=True)
+        if out["n"][0] < 1:
+            raise _err(f"{where}n", "state dimensions n >= 1", pop.get("n"))
+        if out["m"][0] < 1:
+            raise _err(f"{where}m", "input dimensions m >= 1", pop.get("m"))
+        # r is drawn with the case: r = m, r in [m+1, m+2] (over) or r in [1, m-1] (under); r <= n must be possible
+        rmin = {"square": out["m"][0], "over": out["m"][0] + 1, "under": 1}
+        for case in out["case"]:
+            if case == "under" and out["m"][1] < 2:
+                raise _err(f"{where}m", "m >= 2 somewhere in the range for case 'under' (r < m)", pop.get("m"))
+            if rmin[case] > out["n"][1]:
+                raise _err(f"{where}n", f"n >= r (r >= {rmin[case]} for case {case!r}): r > n is not a valid "
+                                        "tracking problem", pop.get("n"))
+        out["kind"] = _choices(pop, "kind", where, OPEN_LOOP_KINDS, list(OPEN_LOOP_KINDS))
+        out["Q1"] = _range(pop, "Q1", where, [1e-2, 1e2], positive=True)
+        out["Q2"] = _range(pop, "Q2", where, [1e-1, 1e3], positive=True)
+        out["R"] = _range(pop, "R", where, [1e-3, 1e1], positive=True)
+        q1z = pop.get("q1_zero", 0.25)
+        if not isinstance(q1z, (int, float)) or isinstance(q1z, bool) or not 0 <= q1z <= 1:
+            raise _err(f"{where}q1_zero", "a probability in [0, 1]", q1z)
+        out["q1_zero"] = float(q1z)
+        out["reference"] = _choices(pop, "reference", where, REFERENCE_CHOICES, ["step", "ramp_then_hold", "sinusoid"])
+        out["dt"] = float(_range(pop, "dt", where, [0.1, 0.1], positive=True)[0])
+    elif family == "perturbation":
+        known |= {"variant", "model", "params", "relative"}
+        out["count"] = _int(pop, "count", where, minimum=0)
+        if ("variant" in pop) == ("model" in pop):
+            raise _err(where.rstrip("."), "exactly one of 'variant' or 'model'", sorted(k for k in pop if k in ("variant", "model")))
+        if "variant" in pop:
+            from ..models.variants import registered
+            from ..models import variant_names
+
+            variant_names()  # loads the catalogue
+            name = pop["variant"]
+            if name not in registered():
+                raise _err(f"{where}variant", f"a catalogue variant ({', '.join(registered())})", name)
+            out["variant"] = name
+        else:
+            path = _resolve(base, str(pop["model"]))
+            if not path.is_file():
+                raise _err(f"{where}model", "an existing model file", str(path))
+            out["model"] = str(path.resolve())
+        params = pop.get("params", {})
+        if not isinstance(params, Mapping):
+            raise _err(f"{where}params", "a table name = relative range", params)
+        if params and "variant" not in out:
+            raise _err(f"{where}params", "named parameters only with 'variant' (use 'relative' for a model file)",
+                       dict(params))
+        if params:
+            from ..models.variants import registered
+
+            sig = inspect.signature(registered()[out["variant"]])
+            for k, val in params.items():
+                dflt = sig.parameters.get(k)
+                if dflt is None or not isinstance(dflt.default, (int, float)) or isinstance(dflt.default, bool):
+                    names = [p for p, q in sig.parameters.items() if isinstance(q.default, (int, float))
+                             and not isinstance(q.default, bool)]
+                    raise _err(f"{where}params.{k}", f"a numeric parameter of the factory of {out['variant']!r} "
+                                                     f"({', '.join(names) or 'it takes none: use relative'})", k)
+                if not isinstance(val, (int, float)) or isinstance(val, bool) or not 0 <= val < 1:
+                    raise _err(f"{where}params.{k}", "a relative range in [0, 1)", val)
+        out["params"] = {str(k): float(v) for k, v in params.items()}
+        rel = pop.get("relative", 0.0 if params else 0.05)
+        if not isinstance(rel, (int, float)) or isinstance(rel, bool) or not 0 <= rel < 1:
+            raise _err(f"{where}relative", "a relative range in [0, 1)", rel)
+        out["relative"] = float(rel)
+    else:
+        known |= {"paths"}
+        paths = pop.get("paths")
+        if isinstance(paths, str):
+            paths = [paths]
+        if not isinstance(paths, list) or not paths or not all(isinstance(p, str) for p in paths):
+            raise _err(f"{where}paths", "a list of model files, folders or globs", paths)
+        out["paths"] = expand_model_paths(paths, base=base, key=f"{where}paths")
+        out["count"] = len(out["paths"])
+        if "count" in pop and pop["count"] != out["count"]:
+            raise _err(f"{where}count", f"the number of model files ({out['count']}) or no count", pop["count"])
+    unknown = sorted(set(pop) - known)
+    if unknown:
+        raise _err(f"{where}{unknown[0]}", f"one of the keys {sorted(known)}", "unknown key")
+    return out
+
+
+def expand_model_paths(paths: Sequence[str], *, base: Path | str = ".", key: str = "--models") -> list[str]:
+    """Model files from files, folders (their ``.toml``/``.npz``/``.mat`` files) and globs, sorted, absolute.
+
+    Raises
+    ------
+    SpecError
+        A path that is neither a model file, a folder with model files nor a glob matching one.
+    """
+    from ..models.modelfile import EXTENSIONS
+
+    base = Path(base)
+    out: list[str] = []
+    for raw in paths:
+        p = _resolve(base, raw)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.suffix.lower() in EXTENSIONS and q.is_file())
+        elif any(ch in raw for ch in "*?["):
+            found = sorted(Path(q) for q in glob.glob(str(p)) if Path(q).suffix.lower() in EXTENSIONS)
+        elif p.is_file():
+            found = [p]
+        else:
+            raise _err(key, "an existing model file, folder or glob", raw)
+        if not found:
+            raise _err(key, f"model files ({', '.join(EXTENSIONS)}) in the folder / glob", raw)
+        out.extend(str(q.resolve()) for q in found)
+    return out
+
+
+def parse_spec(data: Mapping, *, base_dir: Path | str = ".") -> CampaignSpec:
+    """Validate a spec dictionary (the TOML layout of the module docstring).
+
+    Raises
+    ------
+    SpecError
+        Unknown key or family, negative count, n < 1, r > n forced by the ranges, a missing model file, an
+        unknown check id, a sampling rate outside [0, 1], ...
+    """
+    base = Path(base_dir)
+    if not isinstance(data, Mapping):
+        raise _err("(top level)", "a table", data)
+    known = {"name", "seed", "chunk_size", "chunk_timeout", "checks", "population"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise _err(unknown[0], f"one of the keys {sorted(known)}", "unknown key")
+    pops = data.get("population")
+    if isinstance(pops, Mapping):
+        pops = [pops]
+    if not isinstance(pops, list) or not pops:
+        raise _err("population", "at least one [[population]] table", pops)
+    out: dict[str, Any] = {
+        "name": str(data.get("name", "campaign")),
+        "seed": _int(data, "seed", "", default=0, minimum=0),
+        "chunk_size": _int(data, "chunk_size", "", default=DEFAULT_CHUNK_SIZE, minimum=1),
+    }
+    tmo = data.get("chunk_timeout", DEFAULT_CHUNK_TIMEOUT)
+    if not isinstance(tmo, (int, float)) or isinstance(tmo, bool) or not tmo > 0:
+        raise _err("chunk_timeout", "a positive number of seconds", tmo)
+    out["chunk_timeout"] = float(tmo)
+    out["checks"] = _parse_checks(data.get("checks", {}))
+    out["population"] = [_parse_population(i, p, base) for i, p in enumerate(pops)]
+    return CampaignSpec(out, str(base))
+
+
+def _parse_checks(chk: Any) -> dict:
+    from ..checks import check_ids
+
+    if not isinstance(chk, Mapping):
+        raise _err("checks", "a table", chk)
+    unknown = sorted(set(chk) - {"only", "costly_rate", "sample"})
+    if unknown:
+        raise _err(f"checks.{unknown[0]}", "one of the keys ['costly_rate', 'only', 'sample']", "unknown key")
+    ids = check_ids()
+    only = chk.get("only")
+    if only is not None:
+        only = _choices(chk, "only", "checks.", ids, None)
+    rate = chk.get("costly_rate", 1.0)
+    if not isinstance(rate, (int, float)) or isinstance(rate, bool) or not 0 <= rate <= 1:
+        raise _err("checks.costly_rate", "a sampling rate in [0, 1]", rate)
+    sample = chk.get("sample", {})
+    if not isinstance(sample, Mapping):
+        raise _err("checks.sample", "a table check_id = rate", sample)
+    for k, val in sample.items():
+        if k not in ids:
+            raise _err(f"checks.sample.{k}", f"a check id among {ids}", k)
+        if not isinstance(val, (int, float)) or isinstance(val, bool) or not 0 <= val <= 1:
+            raise _err(f"checks.sample.{k}", "a sampling rate in [0, 1]", val)
+    return {"only": only, "costly_rate": float(rate), "sample": {str(k): float(v) for k, v in sample.items()}}
+
+
+def load_spec(path, *, checks: Sequence[str] | None = None) -> CampaignSpec:
+    """Read and validate a campaign SPEC.toml (``checks`` overrides ``[checks] only``).
+
+    Raises
+    ------
+    SpecError
+        The file is missing, unreadable, not TOML, or malformed (see :func:`parse_spec`).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"campaign spec {str(path)!r}: expected a readable UTF-8 TOML file, found "
+                        f"{getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"campaign spec {str(path)!r}: expected TOML, found a syntax error: {exc}") from None
+    if checks is not None:
+        data = dict(data)
+        data["checks"] = dict(data.get("checks", {}), only=list(checks))
+    return parse_spec(data, base_dir=path.resolve().parent)
+
+
+def models_spec(paths: Sequence[str], *, checks: Sequence[str] | None = None, chunk_size: int = 1) -> CampaignSpec:
+    """The spec of ``lqt-verify campaign --models PATH ...``: one ``models`` population, every check."""
+    data: dict[str, Any] = {"name": "models", "chunk_size": chunk_size,
+                            "population": [{"family": "models", "name": "models", "paths": list(paths)}]}
+    if checks is not None:
+        data["checks"] = {"only": list(checks)}
+    return parse_spec(data, base_dir=Path.cwd())
+
+
+def spec_hash(spec: CampaignSpec) -> str:
+    """12 hex digits of the SHA-256 of the normalized spec (chunk keys and the store's folder)."""
+    return hashlib.sha256(json.dumps(spec.data, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def costly_checks() -> set[str]:
+    """Ids of the solver-backed checks (registered in :data:`COSTLY_MODULES`)."""
+    from ..checks import CHECKS, check_ids
+
+    check_ids()
+    return {cid for cid, (fn, _, _) in CHECKS.items() if getattr(fn, "__module__", "") in COSTLY_MODULES}
+
+
+# ------------------------------------------------------------------------------ systems
+@dataclass
+class SystemSpec:
+    """One system of a campaign: where it comes from and how it was drawn (JSON-able labels)."""
+
+    population: int
+    index: int
+    seed: int
+    labels: dict = field(default_factory=dict)
+    model: dict | None = None
+    """the model dictionary (TOML layout of :mod:`lqt_verify.models.modelfile`) when the system has one"""
+
+
+def system_seed(spec: CampaignSpec, population: int, index: int) -> int:
+    """The seed of system ``index`` of ``population``: from SeedSequence([seed, population, index])."""
+    pop = spec.populations[population]
+    root = pop.get("seed", spec.seed)
+    return int(np.random.SeedSequence([root, population, index]).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def _rotation_blocks(rng, n: int, radius_of, *, jordan_at_one: bool = False) -> np.ndarray:
+    """Real block-diagonal matrix of 2×2 rotations and 1×1 blocks with radii from ``radius_of``."""
+    from scipy.linalg import block_diag
+
+    blocks, k = [], 0
+    if jordan_at_one and n >= 2:
+        blocks.append(np.array([[1.0, rng.uniform(0.05, 1.0)], [0.0, 1.0]]))
+        k = 2
+    while k < n:
+        if n - k >= 2 and rng.random() < 0.6:
+            th = rng.uniform(0.05, np.pi - 0.05)
+            rad = radius_of()
+            blocks.append(rad * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
+            k += 2
+        else:
+            blocks.append(np.array([[radius_of() * rng.choice([-1.0, 1.0])]]))
+            k += 1
+    return block_diag(*blocks)
+
+
+def _loguniform(rng, lohi) -> float:
+    lo, hi = lohi
+    return float(10.0 ** rng.uniform(math.log10(lo), math.log10(hi)))
+
+
+def random_model(rng: np.random.Generator, pop: Mapping, *, name: str) -> tuple[dict, dict]:
+    """Draw one random system of a ``random`` population: ``(model dictionary, labels)``.
+
+    The case fixes (m, r): r = m, r ∈ [m+1, m+2] (r > m) or r ∈ [1, m−1] (r < m); n ∈ the range with n ≥ r.
+    Open-loop kinds: ``stable`` (|λ| ≤ 0.95), ``unstable`` (one block with |λ| ∈ [1.05, 2]), ``marginal``
+    (eigenvalues on the unit circle: ±1, rotations, sometimes an integrator chain), ``lightly_damped``
+    (|λ| ∈ [0.99, 0.9999]) — all conjugated by a random T with cond T ≤ 10³ —, and ``sampled``: a random
+    continuous (A_c, B_c) with Re λ ∈ [−2, 0.5] discretized by zero-order hold at ``dt``. Weights: random
+    positive (semi)definite matrices scaled log-uniformly in the ranges Q1, Q2, R; Q1 = 0 with probability
+    ``q1_zero``. The reference (one per system) is drawn among ``reference``.
+    """
+    case = str(rng.choice(pop["case"]))
+    kind = str(rng.choice(pop["kind"]))
+    m_lo, m_hi = pop["m"]
+    n_lo, n_hi = pop["n"]
+    for _ in range(100):
+        if case == "square":
+            m = int(rng.integers(m_lo, m_hi + 1)); r = m
+        elif case == "over":
+            m = int(rng.integers(m_lo, m_hi + 1)); r = int(rng.integers(m + 1, m + 3))
+        else:
+            m = int(rng.integers(max(2, m_lo), max(2, m_hi) + 1)); r = int(rng.integers(1, m))
+        if r <= n_hi:
+            break
+    n = int(rng.integers(max(n_lo, r), n_hi + 1))
+    dt = pop.get("dt", 0.1)
+    continuous = kind == "sampled"
+    if continuous:
+        A0 = _rotation_blocks(rng, n, lambda: rng.uniform(-2.0, 0.5))
+        # rotation blocks of a continuous system: radius·[[cos, −sin], [sin, cos]] has Re λ = radius·cos θ
+    elif kind == "stable":
+        A0 = _rotation_blocks(rng, n, lambda: rng.uniform(0.0, 0.95))
+    elif kind == "unstable":
+        first = [True]
+
+        def radius():
+            if first[0]:
+                first[0] = False
+                return rng.uniform(1.05, 2.0)
+            rad = rng.uniform(0.3, 1.6)
+            return rad if abs(rad - 1.0) > 0.02 else 1.1
+
+        A0 = _rotation_blocks(rng, n, radius)
+    elif kind == "marginal":
+        A0 = _rotation_blocks(rng, n, lambda: 1.0 if rng.random() < 0.6 else rng.uniform(0.2, 0.9),
+                              jordan_at_one=bool(rng.random() < 0.4))
+    else:
+        A0 = _rotation_blocks(rng, n, lambda: rng.uniform(0.99, 0.9999))
+    T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
+    while np.linalg.cond(T) > 1e3:
+        T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
+    A = T @ A0 @ np.linalg.inv(T)
+    B = rng.standard_normal((n, m))
+    Cr = rng.standard_normal((r, n))
+    if rng.random() < pop["q1_zero"]:
+        Q1 = np.zeros((n, n))
+    else:
+        L1 = rng.standard_normal((n, int(rng.integers(1, n + 1))))
+        Q1 = _loguniform(rng, pop["Q1"]) * (L1 @ L1.T) / L1.shape[1]
+    L2 = rng.standard_normal((r, r))
+    Q2 = _loguniform(rng, pop["Q2"]) * (L2 @ L2.T / r + 0.1 * np.eye(r))
+    LR = rng.standard_normal((m, m))
+    R = _loguniform(rng, pop["R"]) * (LR @ LR.T / m + 0.1 * np.eye(m))
+    ref_kind = str(rng.choice(pop["reference"]))
+    amp = rng.standard_normal(r).round(3)
+    amp[amp == 0] = 1.0
+    x0 = rng.standard_normal(n).round(3)
+    sym = lambda M: 0.5 * (M + M.T)  # noqa: E731
+    model = {"name": name, "description": f"random campaign system ({case}, {kind}, n={n}, m={m}, r={r})",
+             "source": "lqt_verify campaign random population", "dt": dt, "continuous": continuous,
+             "A": A.tolist(), "B": B.tolist(), "Cr": Cr.tolist(), "Q1": sym(Q1).tolist(), "Q2": sym(Q2).tolist(),
+             "R": sym(R).tolist(), "x0": x0.tolist(), "r_const": amp.tolist(),
+             "reference": _reference_table(ref_kind, amp)}
+    labels = {"case": case, "kind": kind, "n": n, "m": m, "r": r, "reference": ref_kind}
+    return model, labels
+
+
+def _reference_table(kind: str, amp: np.ndarray) -> dict:
+    if kind == "step":
+        return {"kind": "step", "value": amp.tolist(), "start": 10}
+    if kind == "ramp":
+        return {"kind": "ramp", "slope": (amp / 100).tolist()}
+    if kind == "ramp_then_hold":
+        return {"kind": "ramp_then_hold", "slope": (amp / 50).tolist(), "hold": 50}
+    if kind == "sinusoid":
+        return {"kind": "sinusoid", "amplitude": amp.tolist(), "period": 100}
+    return {"kind": "constant", "value": amp.tolist()}
+
+
+def _horizon(model: dict) -> int:
+    """The settling horizon of the model's closed loop (clipped to RANDOM_HORIZON_CAP; 300 without a DARE)."""
+    from ..design import settling_horizon
+    from ..problem import TrackingProblem
+
+    kw = dict(Q1=model["Q1"], Q2=model["Q2"], R=model["R"])
+    try:
+        if model.get("continuous"):
+            p = TrackingProblem.from_continuous(model["A"], model["B"], model["Cr"], dt=model["dt"], **kw)
+        else:
+            p = TrackingProblem(A=model["A"], B=model["B"], Cr=model["Cr"], dt=model.get("dt"), **kw)
+        return settling_horizon(p, cap=RANDOM_HORIZON_CAP)
+    except LQTError:
+        return 300
+
+
+def _model_of_variant(v, *, name: str) -> dict:
+    """A model dictionary for a (perturbed) catalogue variant; its reference is a step to r∞ (the model-file
+    layout holds one parametrized reference, not the catalogue's arrays)."""
+    p = v.problem
+    d = {"name": name, "description": f"perturbation of {v.name}", "source": v.source, "dt": p.dt or 1.0,
+         "A": p.A.tolist(), "B": p.B.tolist(), "Cr": p.Cr.tolist(), "Q1": p.Q1.tolist(), "Q2": p.Q2.tolist(),
+         "R": p.R.tolist(), "x0": np.asarray(v.x0).tolist(), "r_const": np.asarray(v.r_const).tolist(),
+         "horizon": int(v.horizon), "reference": {"kind": "step", "value": np.asarray(v.r_const).tolist(), "start": 10},
+         "notes": "exported by a campaign; the catalogue variant's references are replaced by one step to r_const"}
+    if p.C is not None:
+        d["C"] = p.C.tolist()
+    return d
+
+
+def _perturb(rng, M, rel: float):
+    M = np.asarray(M, dtype=float)
+    return M * (1.0 + rel * rng.uniform(-1.0, 1.0, M.shape))
+
+
+def build_system(spec: CampaignSpec, population: int, index: int):
+    """The :class:`~lqt_verify.models.Variant` of one system and its :class:`SystemSpec` (a pure function
+    of the spec and the indices).
+
+    Raises
+    ------
+    LQTError
+        The drawn system is not a valid tracking problem (the campaign records the error class).
+    """
+    from ..models.modelfile import load_model, read_model_dict, variant_from_dict
+
+    pop = spec.populations[population]
+    seed = system_seed(spec, population, index)
+    rng = np.random.default_rng(seed)
+    ss = SystemSpec(population, index, seed, {"population": pop["name"], "family": pop["family"]})
+    name = f"{pop['name']}-{index}"
+    if pop["family"] == "random":
+        model, labels = random_model(rng, pop, name=name)
+        model["horizon"] = _horizon(model)
+        ss.labels.update(labels)
+        ss.model = model
+        return variant_from_dict(model, path=f"<campaign {name}>"), ss
+    if pop["family"] == "models":
+        path = pop["paths"][index]
+        ss.labels["path"] = path
+        v = load_model(path)
+        ss.labels.update(_dims(v))
+        return v, ss
+    # perturbation
+    if "model" in pop:
+        model = read_model_dict(pop["model"])
+        model = dict(model, name=name)
+        for key in ("A", "B"):
+            model[key] = _perturb(rng, model[key], pop["relative"]).tolist()
+        ss.labels.update({"base": pop["model"], "relative": pop["relative"]})
+        ss.model = model
+        v = variant_from_dict(model, path=f"<campaign {name}>")
+    else:
+        from ..models.variants import registered
+        from ..problem import TrackingProblem
+
+        factory = registered()[pop["variant"]]
+        sig = inspect.signature(factory)
+        params = {k: sig.parameters[k].default * (1.0 + f * rng.uniform(-1.0, 1.0)) for k, f in pop["params"].items()}
+        v = factory(**params)
+        ss.labels.update({"base": pop["variant"], "params": params, "relative": pop["relative"]})
+        if pop["relative"] > 0:
+            p = v.problem
+            newp = TrackingProblem(A=_perturb(rng, p.A, pop["relative"]), B=_perturb(rng, p.B, pop["relative"]),
+                                   Cr=p.Cr, Q1=p.Q1, Q2=p.Q2, R=p.R, C=p.C, dt=p.dt, name=name,
+                                   description=p.description, source=p.source, state_labels=p.state_labels,
+                                   input_labels=p.input_labels, output_labels=p.output_labels)
+            # the estimator (24) was designed for the nominal plant: dropped (Theorem 3 is then not applicable)
+            v = replace(v, problem=newp, estimator=None)
+        v = replace(v, name=name)
+        ss.model = _model_of_variant(v, name=name)
+    ss.labels.update(_dims(v))
+    return v, ss
+
+
+def _dims(v) -> dict:
+    p = v.problem
+    return {"n": p.n, "m": p.m, "r": p.r, "case": p.case}
+
+
+def system_index(spec: CampaignSpec) -> list[tuple[int, int]]:
+    """(population, index) of every system, in campaign order."""
+    return [(pi, i) for pi, p in enumerate(spec.populations) for i in range(p["count"])]
+
+
+def chunk_systems(spec: CampaignSpec, chunk: int) -> list[tuple[int, int]]:
+    idx = system_index(spec)
+    return idx[chunk * spec.chunk_size:(chunk + 1) * spec.chunk_size]
+
+
+def _sampled(seed: int, check_id: str, rate: float) -> bool:
+    if rate >= 1.0:
+        return True
+    if rate <= 0.0:
+        return False
+    h = hashlib.sha256(f"{seed}:{check_id}".encode()).digest()
+    return int.from_bytes(h[:8], "big") / 2 ** 64 < rate
+
+
+def checks_for(spec: CampaignSpec, seed: int) -> list[str]:
+    """The checks run on the system with ``seed``: ``only`` (default all), each kept with its sampling rate
+    (a deterministic function of the seed and the check id)."""
+    from ..checks import check_ids
+
+    chk = spec.data["checks"]
+    ids = chk["only"] or check_ids()
+    costly = costly_checks()
+    out = []
+    for cid in ids:
+        rate = chk["sample"].get(cid, chk["costly_rate"] if cid in costly else 1.0)
+        if _sampled(seed, cid, rate):
+            out.append(cid)
+    return out
+
+
+# ------------------------------------------------------------------------------ one chunk
+@contextlib.contextmanager
+def single_blas_thread():
+    """One OpenBLAS thread while checking (small matrices: threads are overhead, and the same thread count
+    serially and on the workers keeps the round-off identical)."""
+    import ctypes
+
+    handles = []
+    try:
+        paths = sorted({ln.split()[-1] for ln in open("/proc/self/maps") if "openblas" in ln.lower()
+                        and ln.split()[-1].startswith("/")})
+    except OSError:
+        paths = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
+                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    handles.append((put, get()))
+                    put(1)
+    try:
+        yield
+    finally:
+        for put, old in handles:
+            put(old)
+
+
+def _key_measurement(res) -> float | None:
+    for m in res.measurements:
+        if isinstance(m.value, (int, float)) and not isinstance(m.value, bool):
+            return float(m.value)
+    return None
+
+
+def _measurements_json(res) -> str:
+    vals = {}
+    for m in res.measurements[:12]:
+        if isinstance(m.value, (int, float)) and not isinstance(m.value, bool):
+            vals[m.name[:80]] = float(m.value) if math.isfinite(m.value) else str(m.value)
+    return json.dumps(vals)
+
+
+def run_chunk(spec_data: dict, chunk: int, *, base_dir: str = ".", timeout: float | None = None) -> list[dict]:
+    """Check the systems of chunk ``chunk``: one row per system (a pure function of the spec and the index,
+    but for the ``seconds`` columns). Never raises for a system: a system that cannot be built gets its
+    ``error_class``, a check that raises its ``error`` verdict, and past ``timeout`` seconds the remaining
+    systems get ``error_class = "ChunkTimeout"``."""
+    from ..checks import run_check
+    from ..evaluation import Evaluation
+
+    spec = CampaignSpec(spec_data, base_dir)
+    timeout = spec.data["chunk_timeout"] if timeout is None else timeout
+    t_start = time.perf_counter()
+    rows = []
+    with single_blas_thread(), _warnings.catch_warnings():
+        _warnings.simplefilter("ignore")
+        for k, (pi, i) in enumerate(chunk_systems(spec, chunk)):
+            t0 = time.perf_counter()
+            pop = spec.populations[pi]
+            row: dict[str, Any] = {"chunk": chunk, "slot": k, "population": pop["name"], "family": pop["family"],
+                                   "pop_index": pi, "index": i, "seed": system_seed(spec, pi, i), "error_class": "",
+                                   "error": ""}
+            if time.perf_counter() - t_start > timeout:
+                row["error_class"] = "ChunkTimeout"
+                row["error"] = f"chunk {chunk} past its time limit of {timeout:g} s"
+                row["seconds"] = 0.0
+                rows.append(row)
+                continue
+            try:
+                v, ss = build_system(spec, pi, i)
+            except Exception as exc:  # noqa: BLE001 - recorded per system
+                row["error_class"] = type(exc).__name__
+                row["error"] = str(exc)[:REASON_CHARS]
+                row["seconds"] = time.perf_counter() - t0
+                rows.append(row)
+                continue
+            labels = dict(ss.labels)
+            row.update({k2: labels.pop(k2) for k2 in ("case", "n", "m", "r") if k2 in labels})
+            row["kind"] = labels.pop("kind", "")
+            row["params"] = json.dumps(labels, default=float)
+            ev = Evaluation(v)
+            for cid in checks_for(spec, row["seed"]):
+                if time.perf_counter() - t_start > timeout:
+                    row["error_class"] = "ChunkTimeout"
+                    row["error"] = f"chunk {chunk} past its time limit of {timeout:g} s before {cid}"
+                    break
+                res = run_check(cid, ev)
+                row[f"v:{cid}"] = res.verdict
+                row[f"k:{cid}"] = _key_measurement(res)
+                row[f"j:{cid}"] = _measurements_json(res)
+                if res.verdict in ("refuted", "error"):
+                    row[f"reason:{cid}"] = res.reason[:REASON_CHARS]
+            row["seconds"] = time.perf_counter() - t0
+            rows.append(row)
+    return rows
+
+
+# ------------------------------------------------------------------------------ store
+def store_dir(out_dir, spec: CampaignSpec) -> Path:
+    return Path(out_dir) / "store" / spec_hash(spec)
+
+
+def _chunk_path(store: Path, chunk: int) -> Path:
+    return store / f"chunk-{chunk:05d}.parquet"
+
+
+def write_chunk(store: Path, chunk: int, rows: list[dict]) -> Path:
+    """Write one chunk's rows atomically as Parquet (temporary file in the store, then os.replace)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols: dict[str, list] = {}
+    for row in rows:
+        for key in row:
+            cols.setdefault(key, [])
+    for key in cols:
+        cols[key] = [row.get(key) for row in rows]
+    table = pa.table(cols) if rows else pa.table({"chunk": pa.array([], pa.int64())})
+    path = _chunk_path(store, chunk)
+    tmp = store / f".{path.name}.tmp{os.getpid()}"
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def finished_chunks(store: Path) -> set[int]:
+    if not store.is_dir():
+        return set()
+    return {int(p.stem.split("-")[1]) for p in store.glob("chunk-*.parquet")}
+
+
+def read_store(store) -> "pandas.DataFrame":  # noqa: F821
+    """All stored systems of a campaign as one pandas DataFrame (one row per system)."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    files = sorted(Path(store).glob("chunk-*.parquet"))
+    if not files:
+        return pd.DataFrame()
+    frames = [pq.read_table(f).to_pandas() for f in files]
+    frames = [f for f in frames if len(f)]
+    if not frames:
+        return pd.DataFrame()
+    return pd.concat(frames, ignore_index=True, sort=False).sort_values(["chunk", "slot"], ignore_index=True)
+
+
+# ------------------------------------------------------------------------------ engine
+class _Progress:
+    def __init__(self, stream, total_chunks: int, total_systems: int, done0: int):
+        self.stream, self.total, self.systems, self.done0 = stream, total_chunks, total_systems, done0
+        self.t0 = time.perf_counter()
+        self.sys_done = 0
+
+    def __call__(self, done: int, failed: int, in_flight: int, systems: int) -> None:
+        if self.stream is None:
+            return
+        self.sys_done = systems
+        dt = time.perf_counter() - self.t0
+        rate = systems / dt if dt > 0 else 0.0
+        left = self.systems - systems
+        eta = left / rate if rate > 0 else float("nan")
+        msg = (f"\rchunks {done}/{self.total} done ({self.done0} resumed), {failed} failed, {in_flight} in flight; "
+               f"{rate:.1f} systems/s, ETA {eta:.0f} s   ")
+        self.stream.write(msg)
+        self.stream.flush()
+
+    def close(self):
+        if self.stream is not None:
+            self.stream.write("\n")
+
+
+def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, scheduler: str | None = None,
+                 resume: bool = False, progress=sys.stderr, max_chunks: int | None = None,
+                 client=None) -> dict:
+    """Run a campaign and write its outputs into ``out_dir`` (store, summary.json, campaign.html,
+    counterexamples/).
+
+    Parameters
+    ----------
+    workers : int, optional
+        ``0``: in this process (serial); ``N``: an embedded LocalCluster of N worker processes with one thread
+        each, started and closed here; default: one worker per core.
+    scheduler : str, optional
+        Address of an existing dask scheduler (``tcp://host:8786``); excludes ``workers``.
+    resume : bool
+        Skip the chunks already in the store (else the store of this spec is cleared first).
+    max_chunks : int, optional
+        Stop after this many new chunks (an interrupted run, for tests).
+    client : distributed.Client, optional
+        Use this client (its cluster is not closed here).
+
+    Returns
+    -------
+    dict
+        The summary (also written as ``summary.json``).
+    """
+    from .runner import check_out_dir
+
+    out = check_out_dir(out_dir, create=True)
+    store = store_dir(out, spec)
+    store.mkdir(parents=True, exist_ok=True)
+    if not resume:
+        for p in store.glob("chunk-*.parquet"):
+            p.unlink()
+    (store / "spec.json").write_text(json.dumps(spec.data, indent=1), encoding="utf-8")
+    done = finished_chunks(store)
+    todo = [c for c in range(spec.n_chunks) if c not in done]
+    if max_chunks is not None:
+        todo = todo[:max_chunks]
+    prog = _Progress(progress, spec.n_chunks, spec.n_systems, len(done))
+    t0 = time.perf_counter()
+    failed: dict[int, str] = {}
+    systems = 0
+    if workers == 0 and scheduler is None and client is None:
+        for j, c in enumerate(todo):
+            rows = run_chunk(spec.data, c, base_dir=spec.base_dir)
+            write_chunk(store, c, rows)
+            systems += len(rows)
+            prog(len(done) + j + 1, 0, 0, systems)
+    else:
+        systems, failed = _run_distributed(spec, store, todo, done, workers=workers, scheduler=scheduler,
+                                           client=client, prog=prog)
+    prog.close()
+    seconds = time.perf_counter() - t0
+    summary = write_outputs(spec, out, engine_seconds=seconds, new_systems=systems, failed_chunks=failed)
+    return summary
+
+
+def _run_distributed(spec, store, todo, done, *, workers, scheduler, client, prog):
+    from distributed import Client, LocalCluster, as_completed
+
+    own_cluster = own_client = None
+    if client is None:
+        if scheduler is not None:
+            client = own_client = Client(scheduler)
+        else:
+            n = workers or os.cpu_count() or 1
+            own_cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = own_client = Client(own_cluster)
+    h = spec_hash(spec)
+    failed: dict[int, str] = {}
+    systems = 0
+    try:
+        futs = {client.submit(run_chunk, spec.data, c, base_dir=spec.base_dir, key=f"lqt-campaign-{h}-{c}",
+                              pure=False, retries=1): c for c in todo}
+        n_done = len(done)
+        for fut in as_completed(futs):
+            c = futs[fut]
+            try:
+                rows = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a lost chunk is reported, the run goes on
+                failed[c] = f"{type(exc).__name__}: {exc}"[:REASON_CHARS]
+            else:
+                write_chunk(store, c, rows)
+                systems += len(rows)
+                n_done += 1
+            fut.release()
+            prog(n_done, len(failed), len(futs) - n_done - len(failed) + len(done), systems)
+    finally:
+        if own_client is not None:
+            own_client.close()
+        if own_cluster is not None:
+            own_cluster.close()
+    return systems, failed
+
+
+# ------------------------------------------------------------------------------ summaries
+def wilson_interval(k: int, n: int, *, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion k/n (``(nan, nan)`` for n = 0)."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _check_columns(df) -> list[str]:
+    return [c[2:] for c in df.columns if c.startswith("v:")]
+
+
+def summarize(df, *, class_by: Sequence[str] = ("population", "case", "kind")) -> dict:
+    """The summary of a store's DataFrame: ``systems``, ``checks`` (check → verdict → count), and ``classes``
+    (check → class → counts, refutation rate with its 95 % Wilson interval among the systems where the claim
+    applied — confirmed, refuted or conditional —, and quantiles of the key measurement)."""
+    from ..checks import check_ids
+    from ..results import CLAIM_KINDS
+
+    check_ids()
+    out: dict[str, Any] = {"systems": int(len(df)), "checks": {}, "classes": {}, "errors": {}}
+    if not len(df):
+        return out
+    errs = df["error_class"].fillna("")
+    out["errors"] = {str(k): int(v) for k, v in errs[errs != ""].value_counts().items()}
+    keys = [k for k in class_by if k in df.columns]
+    for cid in _check_columns(df):
+        col = df[f"v:{cid}"]
+        out["checks"][cid] = {str(k): int(v) for k, v in col.dropna().value_counts().items()}
+        per: dict[str, Any] = {}
+        groups = [("all", df)] + [(f"{key}={val}", g) for key in keys for val, g in df.groupby(key, dropna=True)]
+        for label, g in groups:
+            vc = g[f"v:{cid}"].dropna().value_counts()
+            counts = {str(k): int(v) for k, v in vc.items()}
+            if not counts:
+                continue
+            decided = sum(counts.get(v, 0) for v in ("confirmed", "refuted", "conditional"))
+            k_ref = counts.get("refuted", 0)
+            lo, hi = wilson_interval(k_ref, decided)
+            kv = g[f"k:{cid}"].dropna().astype(float) if f"k:{cid}" in g else []
+            kv = kv[np.isfinite(kv)] if len(kv) else kv
+            q = ({f"q{int(p * 100):02d}": float(np.quantile(kv, p)) for p in (0.0, 0.1, 0.5, 0.9, 1.0)}
+                 if len(kv) else {})
+            per[label] = {"counts": counts, "decided": decided, "refuted": k_ref,
+                          "rate": (k_ref / decided) if decided else None,
+                          "wilson95": [lo, hi] if decided else None, "key_quantiles": q}
+        out["classes"][cid] = per
+        out.setdefault("kinds", {})[cid] = CLAIM_KINDS.get(cid, "")
+    return out
+
+
+def _export_counterexamples(spec: CampaignSpec, df, out: Path) -> dict:
+    """For each refuted claim, the smallest refuting system (fewest states, then inputs + outputs) exported as
+    a model TOML that ``check`` / ``report`` load, with its seed in the file's notes."""
+    from ..models.modelfile import dump_model
+
+    cx_dir = out / "counterexamples"
+    found = {}
+    for cid in _check_columns(df):
+        ref = df[df[f"v:{cid}"] == "refuted"]
+        if not len(ref):
+            continue
+        ref = ref.assign(_size=ref["n"].astype(float) * 100 + ref["m"].astype(float) + ref["r"].astype(float))
+        ref = ref.sort_values(["_size", "chunk", "slot"])
+        row = ref.iloc[0]
+        entry = {"seed": int(row["seed"]), "population": row["population"], "index": int(row["index"]),
+                 "n": int(row["n"]), "m": int(row["m"]), "r": int(row["r"]),
+                 "reason": row.get(f"reason:{cid}", ""), "refuted_in": int(len(ref))}
+        if row["family"] == "models":
+            entry["file"] = json.loads(row["params"]).get("path")
+        else:
+            try:
+                _, ss = build_system(spec, int(row["pop_index"]), int(row["index"]))
+                model = dict(ss.model)
+                model["name"] = f"counterexample-{cid}"
+                model["notes"] = ((model.get("notes", "") + "\n") if model.get("notes") else "") + (
+                    f"campaign counterexample of {cid}: population {row['population']!r}, system {int(row['index'])}, "
+                    f"seed {int(row['seed'])}; refuted: {entry['reason']}")
+                cx_dir.mkdir(exist_ok=True)
+                path = dump_model(model, cx_dir / f"{cid}.toml")
+                entry["file"] = str(path.relative_to(out))
+            except Exception as exc:  # noqa: BLE001 - the export is best effort; the row stays in the store
+                entry["export_error"] = f"{type(exc).__name__}: {exc}"
+        found[cid] = entry
+    return found
+
+
+def write_outputs(spec: CampaignSpec, out_dir, *, engine_seconds: float | None = None, new_systems: int = 0,
+                  failed_chunks: Mapping[int, str] | None = None) -> dict:
+    """Read the store of ``spec`` and write summary.json, campaign.html and counterexamples/ into ``out_dir``."""
+    from .report import atomic_write_text
+
+    out = Path(out_dir)
+    df = read_store(store_dir(out, spec))
+    summary = summarize(df)
+    summary["name"] = spec.data["name"]
+    summary["spec_hash"] = spec_hash(spec)
+    summary["chunks"] = {"total": spec.n_chunks, "stored": len(finished_chunks(store_dir(out, spec))),
+                         "failed": {str(k): v for k, v in (failed_chunks or {}).items()}}
+    summary["expected_systems"] = spec.n_systems
+    if len(df):
+        summary["seconds_per_system"] = float(df["seconds"].mean())
+    if engine_seconds is not None:
+        summary["run"] = {"seconds": engine_seconds, "new_systems": new_systems,
+                          "systems_per_second": new_systems / engine_seconds if engine_seconds > 0 else None}
+    summary["counterexamples"] = _export_counterexamples(spec, df, out) if len(df) else {}
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, default=str))
+    atomic_write_text(out / "campaign.html", render_html(summary, df))
+    return summary
+
+
+def _svg_histogram(values, *, width: int = 260, height: int = 90, bins: int = 20) -> str:
+    vals = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if not len(vals):
+        return ""
+    pos = vals[vals > 0]
+    logx = len(pos) == len(vals) and len(pos) > 1 and pos.max() / pos.min() > 100
+    x = np.log10(pos) if logx else vals
+    counts, edges = np.histogram(x, bins=bins)
+    top = counts.max() or 1
+    bw = width / bins
+    bars = "".join(f'<rect x="{i * bw:.1f}" y="{height - 14 - c / top * (height - 20):.1f}" width="{bw - 1:.1f}" '
+                   f'height="{c / top * (height - 20):.1f}" fill="#4c78a8"><title>{c}</title></rect>'
+                   for i, c in enumerate(counts))
+    lab = (lambda e: f"1e{e:.1f}") if logx else (lambda e: f"{e:.3g}")
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" role="img">{bars}'
+            f'<text x="0" y="{height - 2}" font-size="9">{html.escape(lab(edges[0]))}</text>'
+            f'<text x="{width}" y="{height - 2}" font-size="9" text-anchor="end">{html.escape(lab(edges[-1]))}</text>'
+            "</svg>")
+
+
+def render_html(summary: dict, df) -> str:
+    """campaign.html: self-contained (inline CSS, inline SVG histograms), the rate table per claim and class,
+    and links to the counterexample model files."""
+    e = html.escape
+    rows = []
+    for cid, per in summary.get("classes", {}).items():
+        hist = _svg_histogram(df[f"k:{cid}"].tolist()) if f"k:{cid}" in df else ""
+        first = True
+        for label, s in per.items():
+            rate = "—" if s["rate"] is None else f"{100 * s['rate']:.2f} %"
+            ci = "—" if s["wilson95"] is None else f"[{100 * s['wilson95'][0]:.2f}, {100 * s['wilson95'][1]:.2f}] %"
+            counts = ", ".join(f"{k}: {v}" for k, v in sorted(s["counts"].items()))
+            q = s["key_quantiles"]
+            qtxt = "" if not q else f"{q['q10']:.3g} / {q['q50']:.3g} / {q['q90']:.3g}"
+            rows.append(f"<tr><td>{e(cid) if first else ''}</td><td>{e(label)}</td><td>{e(counts)}</td>"
+                        f"<td>{rate}</td><td>{ci}</td><td>{e(qtxt)}</td><td>{hist if first else ''}</td></tr>")
+            first = False
+    cx = []
+    for cid, c in summary.get("counterexamples", {}).items():
+        link = f'<a href="{e(c["file"])}">{e(c["file"])}</a>' if c.get("file") else e(c.get("export_error", ""))
+        cx.append(f"<tr><td>{e(cid)}</td><td>{link}</td><td>{c['seed']}</td><td>n={c['n']}, m={c['m']}, r={c['r']}"
+                  f"</td><td>{c['refuted_in']}</td><td>{e(str(c.get('reason', '')))}</td></tr>")
+    errs = ", ".join(f"{e(k)}: {v}" for k, v in summary.get("errors", {}).items()) or "none"
+    run = summary.get("run", {})
+    thr = "" if not run.get("systems_per_second") else f"{run['systems_per_second']:.2f} systems/s this run; "
+    return f"""<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>Campaign {e(summary.get('name', ''))}</title>
+<style>body{{font-family:system-ui,sans-serif;margin:2em;max-width:1400px}}table{{border-collapse:collapse;font-size:13px}}
+td,th{{border:1px solid #ccc;padding:3px 6px;vertical-align:top}}th{{background:#eee}}</style></head><body>
+<h1>Campaign {e(summary.get('name', ''))}</h1>
+<p>{summary.get('systems', 0)} systems stored of {summary.get('expected_systems', 0)}; spec hash {e(summary.get('spec_hash', ''))};
+{thr}mean {summary.get('seconds_per_system', float('nan')):.3f} s per system. Systems that could not be built: {errs}.</p>
+<p>Refutation rate = refuted / (confirmed + refuted + conditional) among the systems where the claim applied; 95 % Wilson
+interval. Key measurement: the first measured value of the check (10 / 50 / 90 % quantiles; histogram over all systems,
+log scale when positive over more than two decades). Kinds: notation findings are paper-level (the same on every model).</p>
+<h2>Rates per claim and class</h2>
+<table><tr><th>check</th><th>class</th><th>verdicts</th><th>refutation rate</th><th>95 % Wilson</th><th>key q10 / q50 / q90</th><th>histogram</th></tr>
+{''.join(rows)}</table>
+<h2>Counterexamples</h2>
+<p>The smallest refuting system of each refuted claim, as a model file: <code>lqt-verify check --model FILE</code> or
+<code>lqt-verify report --model FILE</code>.</p>
+<table><tr><th>check</th><th>model file</th><th>seed</th><th>size</th><th>refuted in</th><th>reason</th></tr>{''.join(cx)}</table>
+</body></html>
+"""
