@@ -5,6 +5,8 @@ Sub-commands::
     lqt-verify variants
     lqt-verify check (--variant NAME | --model FILE) [--json] [--only CHECK_ID ...]
     lqt-verify report [--all | --variant NAME ... | --model FILE ...] [--out DIR] [--jobs J] [--only ...]
+    lqt-verify campaign (SPEC.toml | --models PATH ...) [--workers N | --scheduler ADDRESS] [--out DIR] [--resume]
+                        [--checks ID ...]
 
 Exit codes:
 
@@ -83,6 +85,21 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--jobs", type=int, default=None, metavar="J",
                     help="parallel worker processes (default: the number of CPUs)")
     pr.add_argument("--only", nargs="+", metavar="CHECK_ID", help="run only these checks")
+
+    pg = sub.add_parser("campaign", help="run the checks over populations of systems (dask.distributed)",
+                        description="Run a campaign SPEC.toml (random systems, perturbation families, model files) "
+                                    "or --models PATH ... on dask.distributed; writes the Parquet store, summary.json, "
+                                    "campaign.html and counterexamples/ into --out. Exit 0 when the run completed "
+                                    "(refutations are results), 1 when chunks were lost, 2 for a malformed spec.")
+    pg.add_argument("spec", nargs="?", metavar="SPEC.toml", help="the campaign spec")
+    pg.add_argument("--models", nargs="+", metavar="PATH", help="model files, folders or globs (instead of a SPEC)")
+    eng = pg.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=int, default=None, metavar="N",
+                     help="workers of the embedded LocalCluster (default: one per core; 0 = in this process)")
+    eng.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler, e.g. tcp://host:8786")
+    pg.add_argument("--out", default="campaign", metavar="DIR", help="output directory (default: campaign/)")
+    pg.add_argument("--resume", action="store_true", help="skip the chunks already in the store")
+    pg.add_argument("--checks", nargs="+", metavar="ID", help="run only these checks")
     return parser
 
 
@@ -252,6 +269,29 @@ def _cmd_report(args, out, argv) -> int:
     return EXIT_FAILED if errors else EXIT_OK
 
 
+def _cmd_campaign(args, out) -> int:
+    """``lqt-verify campaign``: see :mod:`lqt_verify.outputs.campaign`."""
+    from .campaign import load_spec, models_spec, run_campaign
+
+    if (args.spec is None) == (args.models is None):
+        raise _UsageError("lqt-verify campaign: expected a SPEC.toml or --models PATH ..., found "
+                          + ("both" if args.spec else "neither"))
+    if args.workers is not None and args.workers < 0:
+        raise _UsageError(f"lqt-verify campaign: --workers: expected N >= 0, found {args.workers}")
+    checks = _validate_only(args.checks)
+    spec = models_spec(args.models, checks=checks) if args.models else load_spec(args.spec, checks=checks)
+    summary = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume)
+    rows = [[cid, ", ".join(f"{k} {v}" for k, v in sorted(c.items()))] for cid, c in summary["checks"].items()]
+    print(_table(rows, ["check", "verdicts"]), file=out)
+    run = summary.get("run", {})
+    print(f"{summary['systems']} systems in {args.out}/ (summary.json, campaign.html); "
+          f"{run.get('systems_per_second') or 0:.2f} systems/s this run", file=out)
+    failed = summary["chunks"]["failed"]
+    if failed:
+        print(f"{len(failed)} chunks failed: {'; '.join(list(failed.values())[:3])}", file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``lqt-verify``; returns the exit code (0, 1 or 2)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -265,6 +305,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_variants(args, sys.stdout)
         if args.command == "check":
             return _cmd_check(args, sys.stdout)
+        if args.command == "campaign":
+            return _cmd_campaign(args, sys.stdout)
         return _cmd_report(args, sys.stdout, argv)
     except _UsageError as exc:
         print(str(exc).splitlines()[0] if str(exc) else "lqt-verify: usage error", file=sys.stderr)
