@@ -48,7 +48,7 @@ from ..references import constant, ramp, ramp_then_hold, sinusoid, step
 from .variants import Variant, register, registered
 
 __all__ = ["invariant_zeros", "settling_horizon", "quadrotor_continuous", "get_variant", "variant_names", "all_variants",
-           "PHYSICAL_PARAMETERS", "physical_plant"]
+           "PHYSICAL_PARAMETERS", "physical_plant", "standard_references"]
 
 
 # ============================================================================ helpers
@@ -110,6 +110,15 @@ def _refs(K: int, dt: float, *, amplitude, slope, period: float, hold: float, st
         "sinusoid": sinusoid(K + 1, amplitude, r=r, period=period, dt=dt),
         "constant": constant(K + 1, amplitude, r=r),
     }
+
+
+def standard_references(K: int, dt: float, *, amplitude, slope, period: float, hold: float,
+                        start: float | None = None) -> dict:
+    """The catalogue's reference set (K + 1 rows each, times in seconds of ``dt``): a step of ``amplitude`` on
+    every tracked output at ``start`` (default 10 samples), a ramp of ``slope``, a ramp held at ``hold``, a
+    sinusoid of ``period`` and the constant ``amplitude``. Model files without ``[reference]`` use it
+    (:func:`lqt_verify.models.modelfile.default_references` scales it to the model)."""
+    return _refs(K, dt, amplitude=amplitude, slope=slope, period=period, hold=hold, start=start)
 
 
 def _freeze(d: dict) -> dict:
@@ -725,17 +734,14 @@ PHYSICAL_PARAMETERS: dict[str, dict[str, float]] = {
 }
 
 
-def physical_plant(name: str, *, like: TrackingProblem | None = None, **params) -> TrackingProblem:
-    """The plant (A′, B′, C_r, C, weights) of catalogue variant ``name`` with physical parameters ``params``
-    (others nominal), built as its factory builds it but without designing anything (no DARE, no estimator).
-    ``like``: the design problem whose C_r, C, weights and sample time the plant keeps (default: the nominal
-    variant's, which costs one design of the nominal model).
+def physical_matrices(name: str, **params) -> tuple[np.ndarray, np.ndarray]:
+    """The continuous-time (A_c, B_c) of catalogue variant ``name`` with physical parameters ``params`` (others
+    nominal; see :data:`PHYSICAL_PARAMETERS`). Cheap (no validation, no design): for scans and bisections.
 
     Raises
     ------
     InputError
-        ``name`` has no named physical parameters (see :data:`PHYSICAL_PARAMETERS`), or an unknown parameter
-        or a non-positive value is given.
+        ``name`` has no named physical parameters, or an unknown parameter or a non-positive value is given.
     """
     known = PHYSICAL_PARAMETERS.get(name)
     if known is None:
@@ -746,7 +752,6 @@ def physical_plant(name: str, *, like: TrackingProblem | None = None, **params) 
     for k, val in params.items():
         if not (np.isfinite(val) and val > 0):
             raise InputError(f"{name} parameter {k}: expected a positive finite number, found {val!r}")
-    q = registered()[name]().problem if like is None else like
     if name.startswith("quadrotor"):
         A, B, _, _ = quadrotor_continuous(**params)
     elif name.startswith("quadruple-tank"):
@@ -759,8 +764,27 @@ def physical_plant(name: str, *, like: TrackingProblem | None = None, **params) 
         pr = {**known, **params}
         A = np.array([[-pr["b"] / pr["J"], pr["Km"] / pr["J"]], [-pr["Km"] / pr["La"], -pr["Ra"] / pr["La"]]])
         B = np.array([[0.0], [1.0 / pr["La"]]])
-    return TrackingProblem.from_continuous(A, B, q.Cr, C=q.C, dt=q.dt, Q1=q.Q1, Q2=q.Q2, R=q.R,
-                                           name=f"{name} (perturbed)")
+    return A, B
+
+
+def physical_plant(name: str, *, like: TrackingProblem | None = None, **params) -> TrackingProblem:
+    """The plant (A′, B′, C_r, C, weights) of catalogue variant ``name`` with physical parameters ``params``
+    (others nominal), discretized by ZOH as its factory does (:func:`scipy.signal.cont2discrete`), without
+    designing anything (no DARE, no estimator). ``like``: the design problem whose C_r, C, weights and sample
+    time the plant keeps (default: the nominal variant's, which costs one design of the nominal model).
+
+    Raises
+    ------
+    InputError
+        As :func:`physical_matrices`.
+    """
+    from scipy.signal import cont2discrete
+
+    Ac, Bc = physical_matrices(name, **params)
+    q = registered()[name]().problem if like is None else like
+    n, m = Bc.shape
+    Ad, Bd, *_ = cont2discrete((Ac, Bc, np.zeros((1, n)), np.zeros((1, m))), q.dt, method="zoh")
+    return q.replace(A=Ad, B=Bd, name=f"{name} (perturbed)")
 
 
 def variant_names() -> list[str]:
