@@ -119,7 +119,7 @@ def _build_centered(problem: TrackingProblem, tracker: Tracker, N: int, terminal
 
 
 def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *, terminal: str = "equality",
-                solver_options: dict | None = None) -> QPResult:
+                solver_options: dict | None = None, steady: tuple | None = None) -> QPResult:
     """Centered LQ problem about the steady state (11)/(21), solved by Clarabel.
 
     .. math::
@@ -159,7 +159,9 @@ def centered_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *
         raise InputError(f"terminal: expected 'equality' or 'cost', found {terminal!r}")
     N = as_horizon("N", N)
     x0 = as_vector("x0", x0, problem.n)
-    x_inf, u_inf = steady_state(tracker, as_vector("r_inf", r_inf, problem.r))
+    r_inf = as_vector("r_inf", r_inf, problem.r)
+    # ``steady`` = (x∞, u∞) of this tracker and r∞ when the caller has it (a ladder computes it once)
+    x_inf, u_inf = steady_state(tracker, r_inf) if steady is None else steady
     (prob, z, d0, g), hit = cached_problem((id(problem), id(tracker), N, "centered-" + terminal), (problem, tracker),
                                     lambda: _build_centered(problem, tracker, N, terminal))
     # the centered problem is homogeneous in δx0 (minimizer linear, value quadratic): solve it for
@@ -221,13 +223,15 @@ def centered_agreement(problem: TrackingProblem, tracker: Tracker, r_inf, x0, ho
     if isinstance(early, bool) or not isinstance(early, (int, np.integer)) or early < 1:
         raise InputError(f"early: expected a positive integer, found {early!r}")
     r_inf = as_vector("r_inf", r_inf, problem.r)
+    steady = steady_state(tracker, r_inf)
     Nmax = max(hs)
     law = simulate(problem, tracker, constant(Nmax + 1, r_inf, r=problem.r), x0, law="preview")
     sc = u_scale(law.u)
     res, du = [], []
     profile = None
     for N in hs:
-        q = centered_qp(problem, tracker, r_inf, x0, N, terminal=terminal, solver_options=solver_options)
+        q = centered_qp(problem, tracker, r_inf, x0, N, terminal=terminal, solver_options=solver_options,
+                        steady=steady)
         res.append(q)
         d = np.max(np.abs(q.u - law.u[:N]), axis=1) / sc
         du.append(float(np.max(d[:min(early, N)])))

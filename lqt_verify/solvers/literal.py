@@ -45,7 +45,7 @@ def _build_literal(problem: TrackingProblem, N: int):
 
 
 def literal_cost_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *,
-                    solver_options: dict | None = None) -> QPResult:
+                    solver_options: dict | None = None, steady: tuple | None = None) -> QPResult:
     """Minimize the literal centralized cost (8) truncated at N, with :math:`x_N = x_\\infty`.
 
     .. math::
@@ -62,7 +62,8 @@ def literal_cost_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: in
     N = as_horizon("N", N)
     x0 = as_vector("x0", x0, problem.n)
     r_inf = as_vector("r_inf", r_inf, problem.r)
-    x_inf, u_inf = steady_state(tracker, r_inf)
+    # ``steady`` = (x∞, u∞) of this tracker and r∞ when the caller has it (the ladder computes it once)
+    x_inf, u_inf = steady_state(tracker, r_inf) if steady is None else steady
     ybar_inf = problem.Cbar @ x_inf
     (prob, X, U, p0, pt, pN, poff), hit = cached_problem((id(problem), None, N, "literal-8"), (problem,),
                                                   lambda: _build_literal(problem, N))
@@ -268,7 +269,7 @@ def literal_cost_ladder(problem: TrackingProblem, tracker: Tracker, r_inf, x0,
     usc = u_scale(law.u[:hs[-1]])
     results, Jc, du = [], [], []
     for N in hs:
-        q = literal_cost_qp(problem, tracker, r_inf, x0, N, solver_options=solver_options)
+        q = literal_cost_qp(problem, tracker, r_inf, x0, N, solver_options=solver_options, steady=(x_inf, u_inf))
         results.append(q)
         Jc.append(q.cost)
         du.append(float(np.max(np.abs(q.u[:min(early, N)] - law.u[:min(early, N)])) / usc))
