@@ -15,6 +15,20 @@ from .finite_horizon import FiniteHorizonSolution, finite_horizon
 from .problem import TrackingProblem
 from .simulation import Trajectory, simulate
 
+
+
+def check(problem, *, x0=None, r_const=None, references=None, only=None, horizon=None, estimator=None):
+    """Run the checks of the paper's claims on one :class:`TrackingProblem` (defaults of a model file).
+
+    See :func:`lqt_verify.checks.api.check` (this is the package-level facade; the checks layer is imported
+    on first use). Returns a :class:`~lqt_verify.results.Results` list of CheckResults.
+    """
+    from .checks.api import check as _check  # the facade: the package root re-exports the upper layers' API
+
+    return _check(problem, x0=x0, r_const=r_const, references=references, only=only, horizon=horizon,
+                  estimator=estimator)
+
+
 try:
     __version__ = _version("lqt_verify")
 except PackageNotFoundError:  # running from a source tree without installation
@@ -24,6 +38,7 @@ __all__ = [
     "TrackingProblem",
     "Tracker",
     "design",
+    "check",
     "steady_state",
     "finite_horizon",
     "FiniteHorizonSolution",

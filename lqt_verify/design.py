@@ -837,6 +837,54 @@ class Tracker:
             return ref[:K] @ self.KS.T + ref[1:K + 1] @ (self.KQ - 2 * self.KS).T
         raise InputError(f"law: expected 'preview' (15) or 'extrapolation' (17), found {law!r}")
 
+    def to_iosystem(self, *, law: str = "preview", name: str = "lqt"):
+        """The controller as a python-control I/O system (static gain, sample time ``problem.dt`` or True).
+
+        Law (15): inputs ``x[0..n-1]``, ``r_next[0..r-1]`` (r_{k+1}), ``r_next2[0..r-1]`` (r_{k+2}); output
+        ``u[0..m-1]`` = −Kx x_k + KQ r_{k+1} − KS r_{k+2}. Law (17): inputs ``x``, ``r_now`` (r_k), ``r_next``
+        (r_{k+1}); u = −Kx x_k + KS r_k + (KQ − 2KS) r_{k+1}. Plugs into :func:`control.interconnect` with a
+        plant whose outputs are named ``x[i]`` and inputs ``u[i]``.
+
+        Raises
+        ------
+        InputError
+            ``law`` is neither ``"preview"`` nor ``"extrapolation"``.
+        """
+        import control
+
+        from .errors import InputError
+
+        n, m, r = self.problem.n, self.problem.m, self.problem.r
+        if law == "preview":
+            D, refs = np.hstack([-self.Kx, self.KQ, -self.KS]), ("r_next", "r_next2")
+        elif law == "extrapolation":
+            D, refs = np.hstack([-self.Kx, self.KS, self.KQ - 2 * self.KS]), ("r_now", "r_next")
+        else:
+            raise InputError(f"law: expected 'preview' (15) or 'extrapolation' (17), found {law!r}")
+        inputs = [f"x[{i}]" for i in range(n)] + [f"{refs[0]}[{j}]" for j in range(r)] + \
+            [f"{refs[1]}[{j}]" for j in range(r)]
+        return control.ss(np.zeros((0, 0)), np.zeros((0, n + 2 * r)), np.zeros((m, 0)), D,
+                          self.problem.dt if self.problem.dt else True, inputs=inputs,
+                          outputs=[f"u[{i}]" for i in range(m)], name=name)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: the case, the gains (9)/(14)/(16) and the certificates, text escaped."""
+        from html import escape
+
+        def mat(M):
+            with np.printoptions(precision=5, suppress=False, linewidth=120, threshold=400):
+                return f"<pre>{escape(np.array2string(np.atleast_2d(M), separator='  '))}</pre>"
+
+        c = self.certificates
+        rows = "".join(f"<tr><th>{escape(k)}</th><td>{mat(getattr(self, a))}</td></tr>" for k, a in
+                       (("Kx (9)", "Kx"), ("KQ (9)", "KQ"), ("KS (14)", "KS"), ("M (16)", "M"), ("F (14)", "F")))
+        certs = (f"relative DARE residual (9) = {c.dare_residual:.3e}; ρ(A − B Kx) = {c.spectral_radius:.6g}; "
+                 f"rank F = {c.rank_F} (expected {c.expected_rank_F}); cond F = {c.cond_F:.4g}; "
+                 f"‖F M − I‖₂ = {c.FM_minus_I:.3e}")
+        p = self.problem
+        return (f"<div><strong>Tracker of {escape(str(p.name))}</strong>: n = {p.n}, m = {p.m}, r = {p.r}, case "
+                f"{escape(self.case)}<table>{rows}</table><p>{escape(certs)}</p></div>")
+
 
 def steady_state(tracker: Tracker, r_inf) -> tuple[np.ndarray, np.ndarray]:
     """Steady state :math:`(x_\\infty, u_\\infty)` for a constant reference, (11)/(21).

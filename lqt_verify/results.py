@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["CONFIRMED", "REFUTED", "CONDITIONAL", "NOT_APPLICABLE", "NOT_REPRODUCIBLE", "ERROR", "ANALYSIS", "VERDICTS",
-           "KINDS", "PAPER_LEVEL_KINDS", "CLAIM_KINDS", "register_kind", "Measurement", "CheckResult", "perturbed", "to_jsonable"]
+           "KINDS", "PAPER_LEVEL_KINDS", "CLAIM_KINDS", "register_kind", "Measurement", "CheckResult", "Results", "perturbed",
+           "to_jsonable"]
 
 CONFIRMED = "confirmed"
 REFUTED = "refuted"
@@ -174,6 +175,10 @@ class CheckResult:
         """The graded measurements that fail their tolerance (``passed is False``)."""
         return [m for m in self.measurements if m.passed is False]
 
+    def _repr_html_(self) -> str:
+        """Notebook display: the verdict, claim, reason and every measurement (failing ones first), escaped."""
+        return _results_html([self], detailed=True)
+
     def all_passed(self) -> bool:
         """True when no graded measurement fails (``info`` measurements are not graded)."""
         return not self.failed()
@@ -184,6 +189,58 @@ class CheckResult:
                 "measurements": [m.as_dict() for m in self.measurements],
                 "details": to_jsonable(self.details), "seconds": self.seconds, "kind": self.kind,
                 "paper_level": self.paper_level}
+
+
+class Results(list):
+    """A list of :class:`CheckResult` (returned by :func:`lqt_verify.check`) that displays as an HTML table in a
+    notebook (``_repr_html_``: one row per check, failing measurements first, text escaped as in the reports)."""
+
+    def _repr_html_(self) -> str:
+        return _results_html(list(self), detailed=False)
+
+    def verdicts(self) -> dict[str, str]:
+        """check id → verdict"""
+        return {r.id: r.verdict for r in self}
+
+
+_VERDICT_COLOURS = {CONFIRMED: "#1a7f37", REFUTED: "#cf222e", CONDITIONAL: "#9a6700", NOT_APPLICABLE: "#6e7781",
+                    NOT_REPRODUCIBLE: "#8250df", ERROR: "#cf222e", ANALYSIS: "#0969da"}
+
+
+def _num_html(v) -> str:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return f"{f:.4g}" if f == 0 or 1e-3 <= abs(f) < 1e5 else f"{f:.3e}"
+
+
+def _results_html(results, *, detailed: bool) -> str:
+    """HTML of check results; every text is escaped with :func:`html.escape` (as Jinja2's autoescape does)."""
+    from html import escape
+
+    rows = []
+    for r in results:
+        ms = sorted(r.measurements, key=lambda m: {False: 0, True: 1, None: 2}[m.passed])
+        if not detailed:
+            shown = [m for m in ms if m.passed is False] or ms[:3]
+            ms = shown
+        meas = "<br>".join(
+            f"{escape(str(m.name))} = {escape(_num_html(m.value))}"
+            + ("" if m.passed is None else f" ({escape(m.relation)} {escape(_num_html(m.tolerance))}) "
+               + ("✓" if m.passed else "<strong>✗</strong>")) for m in ms)
+        colour = _VERDICT_COLOURS.get(r.verdict, "#000")
+        rows.append(f"<tr><td><code>{escape(r.id)}</code></td><td>{escape(r.equations)}</td>"
+                    f"<td style=\"color:{colour};font-weight:bold\">{escape(r.verdict)}</td>"
+                    f"<td>{escape(r.claim) if detailed else ''}{'<br>' if detailed and r.reason else ''}"
+                    f"{escape(r.reason)}</td><td>{meas}</td></tr>")
+    counts: dict[str, int] = {}
+    for r in results:
+        counts[r.verdict] = counts.get(r.verdict, 0) + 1
+    summary = ", ".join(f"{counts[v]} {v}" for v in VERDICTS if v in counts)
+    return ("<table><thead><tr><th>check</th><th>equations</th><th>verdict</th><th>claim / reason</th>"
+            "<th>measurements (failing first)</th></tr></thead><tbody>" + "".join(rows) +
+            f"</tbody></table><p>{escape(summary)}</p>")
 
 
 def to_jsonable(obj):

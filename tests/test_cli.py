@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import lqt_verify
@@ -250,3 +251,68 @@ def test_generate_reports_refuses_a_file_as_out_dir(tmp_path):
         check_out_dir(f / "deeper" / "still")
     made = check_out_dir(tmp_path / "new" / "dir", create=True)
     assert made.is_dir()
+
+
+# ------------------------------------------------------------------ issue 14: the controller as an output
+def test_design_json_agrees_with_design(capsys, tmp_path):
+    import scipy.io
+
+    from lqt_verify import design
+    from lqt_verify.models import get_variant
+
+    assert cli.main(["design", "--variant", "quadruple-tank-overactuated", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    t = design(get_variant("quadruple-tank-overactuated").problem)
+    for name in ("Kx", "KQ", "KS", "M", "F", "P"):
+        np.testing.assert_array_equal(np.asarray(payload[name]), getattr(t, name))
+    assert payload["case"] == t.case == "under"
+    assert payload["certificates"]["dare_residual"] == t.certificates.dare_residual
+    mat = tmp_path / "gains.mat"
+    assert cli.main(["design", "--variant", "quadruple-tank-overactuated", "--mat", str(mat)]) == 0
+    data = scipy.io.loadmat(mat)
+    np.testing.assert_array_equal(data["KS"], t.KS)
+    assert cli.main(["design", "--variant", "washout-zero-at-1"]) == 1  # F rank deficient: a typed failure
+    assert "RankDeficientFError" in capsys.readouterr().err
+    assert cli.main(["design", "--variant", "dc-motor", "--mat", str(tmp_path / "gains.txt")]) == 2
+
+
+@pytest.mark.parametrize("law", ["preview", "extrapolation"])
+def test_tracker_iosystem_interconnected_with_the_plant_equals_simulate(law):
+    import control
+
+    from lqt_verify import design, simulate
+    from lqt_verify.models import get_variant
+
+    v = get_variant("quadruple-tank")
+    p, t = v.problem, design(v.problem)
+    ref = v.references["sinusoid"][:60]
+    traj = simulate(p, t, ref, v.x0, law=law)
+    n, m, r = p.n, p.m, p.r
+    plant = control.ss(p.A, p.B, np.eye(n), np.zeros((n, m)), p.dt, inputs=[f"u[{i}]" for i in range(m)],
+                       outputs=[f"x[{i}]" for i in range(n)], name="plant")
+    ctl = t.to_iosystem(law=law)
+    names = ("r_next", "r_next2") if law == "preview" else ("r_now", "r_next")
+    loop = control.interconnect([plant, ctl], inplist=[f"{a}[{j}]" for a in names for j in range(r)],
+                                outlist=[f"x[{i}]" for i in range(n)] + [f"u[{i}]" for i in range(m)])
+    K = ref.shape[0] - 1
+    ext = np.vstack([ref, ref[-1:]])  # simulate's convention: the preview law holds r_K as r_{K+1}
+    U = np.hstack([ext[1:K + 1], ext[2:K + 2]] if law == "preview" else [ext[:K], ext[1:K + 1]]).T
+    resp = control.forced_response(loop, T=np.arange(K) * p.dt, U=U, X0=v.x0)
+    scale = np.abs(traj.u).max()
+    np.testing.assert_allclose(resp.outputs[n:].T, traj.u, atol=1e-10 * scale)
+    np.testing.assert_allclose(resp.outputs[:n].T, traj.x[:K], atol=1e-10 * np.abs(traj.x).max())
+
+
+def test_notebook_html_is_escaped():
+    from lqt_verify import design
+    from lqt_verify.models import get_variant
+    from lqt_verify.results import CheckResult, Results
+
+    evil = "<script>alert(1)</script>"
+    res = CheckResult("x.evil", evil, "(1)", "refuted", reason=evil)
+    res.measure(evil, 2.0, 1.0)
+    for html in (res._repr_html_(), Results([res, res])._repr_html_()):
+        assert "<script>" not in html and "&lt;script&gt;" in html and "✗" in html
+    t = design(get_variant("double-integrator").problem)
+    html = t._repr_html_()
+    assert "KS (14)" in html and "case square" in html and "<script" not in html

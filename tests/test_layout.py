@@ -80,9 +80,13 @@ def test_no_import_cycle():
     assert not cycles, cycles
 
 
+#: the package root is the users' facade: it may re-export these upper-layer APIs (imported on first use)
+FACADE = {"lqt_verify": {"lqt_verify.checks.api"}}
+
+
 @pytest.mark.parametrize("mod", sorted(MODULES))
 def test_imports_go_down_the_layers(mod):
-    up = sorted(t for t in GRAPH[mod] if _layer(t) > _layer(mod))
+    up = sorted(t for t in GRAPH[mod] if _layer(t) > _layer(mod) and t not in FACADE.get(mod, ()))
     assert not up, f"{mod} (layer {_layer(mod)}) imports a later layer: {up}"
 
 

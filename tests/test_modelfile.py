@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -116,7 +117,7 @@ BAD = [
     # (id, model dict or raw text, extension, key named in the message, words in the message)
     ("missing key", _mutated(B=_DELETE), ".toml", "key 'B'", "required"),
     ("missing key npz", _mutated(A=_DELETE), ".npz", "key 'A'", "required"),
-    ("missing reference", _mutated(reference=_DELETE), ".toml", "key 'reference'", "required"),
+    ("reference not a table", _mutated(reference=[1, 2]), ".toml", "key 'reference'", "list of tables"),
     ("wrong type name", _mutated(name=3), ".toml", "key 'name'", "expected a string"),
     ("wrong type continuous", _mutated(continuous="yes"), ".toml", "key 'continuous'", "boolean"),
     ("string in a matrix", _mutated(A=[[0.9, "x", 0.0], [0, 0.8, 0.2], [0, 0, 1]]), ".toml", "key 'A'", "expected"),
@@ -297,3 +298,86 @@ def test_complex_arrays_in_a_file_are_refused(tmp_path):
         np.savez(fh, **data)
     with pytest.raises(ModelFileError, match=r"key 'B': expected real numbers, found complex values"):
         load_model(path)
+
+
+# ------------------------------------------------------------------ issue 14: optional keys, all errors at once
+_MINIMAL = {"name": "minimal", "dt": 0.1, "A": [[1.0, 0.1], [0.0, 1.0]], "B": [[0.005], [0.1]], "Cr": [[1.0, 0.0]],
+            "Q1": [0.0, 1.0], "Q2": [10.0], "R": [0.1]}
+
+
+def test_a_file_without_reference_and_x0_checks_cleanly(tmp_path):
+    from lqt_verify.checks import run_checks
+    from lqt_verify.models.catalogue import standard_references
+
+    v = load_model(_write(tmp_path, _MINIMAL, ".toml"))
+    assert_allclose(v.x0, np.zeros(2))
+    assert set(v.references) == {"step", "ramp", "ramp_then_hold", "sinusoid", "constant"}
+    assert all(ref.shape == (v.horizon + 1, 1) for ref in v.references.values())
+    # the catalogue's set, scaled: unit step on the output, the ramp held at the amplitude
+    assert_allclose(v.references["step"][-1], [1.0]) and assert_allclose(v.references["ramp_then_hold"][-1], [1.0])
+    assert_allclose(v.r_const, [1.0])
+    same = standard_references(v.horizon, 0.1, amplitude=[1.0], slope=[1.0 / (0.1 * max(20.0, v.horizon / 4) / 2)],
+                               period=0.1 * max(20.0, v.horizon / 4), hold=0.1 * max(20.0, v.horizon / 4) / 2,
+                               start=0.1 * max(1, min(10, v.horizon // 10)))
+    assert_allclose(v.references["sinusoid"], same["sinusoid"])
+    results = run_checks(v)
+    assert results and not [r.id for r in results if r.verdict == "error"]
+
+
+def test_several_references(tmp_path):
+    data = dict(_MINIMAL, horizon=80, reference=[{"kind": "step", "value": 1.0, "start": 5},
+                                                  {"name": "slow", "kind": "ramp", "slope": 0.01}])
+    v = load_model(_write(tmp_path, data, ".toml"))
+    assert list(v.references) == ["step", "slow"] and v.references["slow"].shape == (81, 1)
+    dup = dict(data, reference=[{"kind": "step", "value": 1.0}, {"kind": "step", "value": 2.0}])
+    with pytest.raises(ModelFileError, match=r"reference\[1\]\.name.*twice"):
+        load_model(_write(tmp_path, dup, ".toml"))
+
+
+def test_every_problem_of_a_file_is_reported_at_once(tmp_path):
+    bad = dict(_MINIMAL, R="high", colour="red", horizon=0)
+    del bad["Q2"]
+    with pytest.raises(ModelFileError) as info:
+        load_model(_write(tmp_path, bad, ".toml"))
+    msg = str(info.value)
+    assert "4 problems" in msg and len(info.value.problems) == 4
+    for key in ("'colour'", "'Q2'", "'R'", "'horizon'"):
+        assert f"key {key}" in msg
+    # later keys are checked too once the plant is built
+    late = dict(_MINIMAL, x0=[1.0], r_const=[1.0, 2.0], reference={"kind": "ramp"})
+    with pytest.raises(ModelFileError) as info:
+        load_model(_write(tmp_path, late, ".toml"))
+    assert [p.split(":")[0] for p in info.value.problems] == ["key 'x0'", "key 'reference.slope'", "key 'r_const'"]
+
+
+def test_the_template_loads_and_checks(tmp_path, capsys):
+    from lqt_verify.outputs import cli
+
+    path = tmp_path / "start.toml"
+    assert cli.main(["template", str(path)]) == 0
+    assert cli.main(["template", str(path)]) == 2  # never overwrites
+    text = path.read_text()
+    assert text.count("# ") > 20 and "Required keys" in text
+    v = load_model(path)
+    assert len(v.references) == 2
+    assert cli.main(["check", "--model", str(path)]) in (0, 1)
+    out = capsys.readouterr().out
+    assert "my-model" in out and not re.search(r"^\S+\s+error\s", out, re.M)
+
+
+def test_check_from_python_has_the_model_file_defaults():
+    import lqt_verify
+    from lqt_verify.problem import TrackingProblem
+    from lqt_verify.results import Results
+
+    p = TrackingProblem(A=_MINIMAL["A"], B=_MINIMAL["B"], Cr=_MINIMAL["Cr"], Q1=[0, 1], Q2=[10], R=[0.1], dt=0.1)
+    res = lqt_verify.check(p, only=["thm2_zero_error", "rank_F"])
+    assert isinstance(res, Results) and [r.id for r in res] == ["rank_F", "thm2_zero_error"] or \
+        {r.id for r in res} == {"rank_F", "thm2_zero_error"}
+    assert all(r.verdict == CONFIRMED for r in res)
+    html = res._repr_html_()
+    assert html.count("<tr>") == 3 and "thm2_zero_error" in html
+    with pytest.raises(ValueError, match="only"):
+        lqt_verify.check(p, only=["no_such_check"])
+    with pytest.raises(ValueError, match="x0"):
+        lqt_verify.check(p, x0=[1.0, 2.0, 3.0], only=["rank_F"])

@@ -19,15 +19,21 @@ TOML layout (see ``examples/dc_motor.toml``)::
     Q1 = [0, 1]                        # a list means a diagonal, a list of lists a full matrix
     Q2 = [100]
     R = [0.01]
-    x0 = [0, 0]
+    x0 = [0, 0]                        # optional initial state (default: zeros)
     horizon = 400                      # optional number of steps K (default: settling_horizon, below)
-    r_const = [1.0]                    # optional constant reference r∞ (default: last reference sample)
+    r_const = [1.0]                    # optional constant reference r∞ (default: first reference's last sample)
     state_labels = ["angle", "speed"]  # optional, also input_labels, output_labels, tags, notes
 
-    [reference]                        # kind + parameters, a list gives one value per tracked output
+    [[reference]]                      # optional, repeatable; kind + parameters, a list: one value per output
+    name = "step"                      # optional (default: the kind); unique among the references
     kind = "step"                      # constant | step | ramp | ramp_then_hold | sinusoid
     value = [1.0]
     start = 10                         # in samples (time = "seconds" makes times seconds)
+
+Required keys: ``name``, ``A``, ``B``, ``Cr``, ``Q1``, ``Q2``, ``R``. Without ``[reference]`` the references are
+:func:`default_references` (the catalogue's step / ramp / ramp-then-hold / sinusoid / constant set, scaled to the
+model); ``[reference]`` (one table) and ``[[reference]]`` (several) are both accepted. ``lqt-verify template``
+writes a commented file to start from (:data:`TEMPLATE`).
 
     [estimator]                        # optional: Kalman filter from noise covariances ...
     W = [1e-6, 1e-6]
@@ -51,7 +57,9 @@ estimate and the bound (a default horizon is clipped to the bound, with a note).
 three formats.
 
 Every problem with a file raises :class:`~lqt_verify.errors.ModelFileError` whose message names
-the file, the key and what was expected: also a missing, empty, unreadable (permissions, a
+the file, the key and what was expected; the problems of one file are collected and reported in one
+error (``"<file>: 3 problems: (1) key 'A': … ; (2) …"``, list in its ``problems`` attribute) wherever
+the later keys can be checked without the earlier ones: also a missing, empty, unreadable (permissions, a
 directory) or non-UTF-8 (TOML) file, and a ``.npz``/``.mat`` file without variables.
 """
 
@@ -71,11 +79,14 @@ from ..errors import InputError, LQTError, ModelFileError
 from ..references import REFERENCE_KINDS, make_reference
 from .variants import Variant
 
-__all__ = ["load_model", "dump_model", "read_model_dict", "variant_from_dict", "MODEL_KEYS", "EXTENSIONS"]
+__all__ = ["load_model", "dump_model", "read_model_dict", "variant_from_dict", "variant_from_problem",
+           "default_references", "MODEL_KEYS",
+           "EXTENSIONS", "TEMPLATE"]
 
 EXTENSIONS = (".toml", ".npz", ".mat")
 
-#: top-level key -> (required, kind) where kind is "str", "bool", "number", "int", "array", "labels", "table"
+#: top-level key -> (required, kind) where kind is "str", "bool", "number", "int", "array", "labels", "table",
+#: "tables" (one table or a list of tables: ``[[reference]]``)
 MODEL_KEYS: dict[str, tuple[bool, str]] = {
     "name": (True, "str"),
     "description": (False, "str"),
@@ -90,14 +101,14 @@ MODEL_KEYS: dict[str, tuple[bool, str]] = {
     "Q1": (True, "array"),
     "Q2": (True, "array"),
     "R": (True, "array"),
-    "x0": (True, "array"),
+    "x0": (False, "array"),
     "r_const": (False, "array"),
     "horizon": (False, "int"),
     "state_labels": (False, "labels"),
     "input_labels": (False, "labels"),
     "output_labels": (False, "labels"),
     "tags": (False, "labels"),
-    "reference": (True, "table"),
+    "reference": (False, "tables"),
     "estimator": (False, "table"),
 }
 
@@ -126,6 +137,63 @@ HORIZON_MEMORY_FACTOR = 64
 #: 2 GiB, e.g. K ≈ 1.05·10⁶ steps for n + m + r = 4. A larger horizon is a ModelFileError stating the estimate
 #: instead of a MemoryError traceback (or hours of run time: checks cost ≈ 4 ms per step on that model).
 MAX_HORIZON_BYTES = 2 * 1024 ** 3
+
+
+#: the commented model file that ``lqt-verify template`` writes (it loads and checks as it is)
+TEMPLATE = """\
+# lqt_verify model file (TOML). Check it with:  lqt-verify check --model THIS_FILE
+# Required keys: name, A, B, Cr, Q1, Q2, R. Everything else is optional.
+# A list means a diagonal matrix (Q1, Q2, R) or a vector; a list of lists a full matrix (one list per row).
+
+name = "my-model"                    # required: names the report file
+description = "a mass on a spring with a damper, position tracking (r = m = 1)"
+source = "template written by lqt-verify template"
+
+# plant (1): x_{k+1} = A x_k + B u_k, tracked outputs y_k = Cr x_k (2)
+dt = 0.1                             # sample time [s]; optional without continuous = true
+continuous = true                    # A, B below are continuous-time: discretized by zero-order hold
+A = [[0.0, 1.0],                     # required (n × n)
+     [-1.0, -0.5]]
+B = [[0.0],                          # required (n × m)
+     [1.0]]
+Cr = [[1.0, 0.0]]                    # required (r × n): the outputs to track
+# C = [[1.0, 0.0]]                   # measured outputs (p × n), needed by [estimator]
+
+# cost (3)-(5): Q = C̄ᵀ Q1 C̄ + Crᵀ Q2 Cr on the states, R on the inputs
+Q1 = [0.0, 0.1]                      # required: weight of ȳ = C̄ x (n values; C̄ of (4))
+Q2 = [10.0]                          # required: weight of the tracking error (r values)
+R = [0.1]                            # required: input weight (m values)
+
+# x0 = [0.0, 0.0]                    # initial state (default: zeros)
+# horizon = 400                      # simulation steps K (default: until the closed loop has settled)
+# r_const = [1.0]                    # constant reference of Theorems 1-3 (default: the first reference's end)
+state_labels = ["position", "velocity"]
+input_labels = ["force"]
+output_labels = ["position"]
+
+# references: without any [[reference]] the suite uses its standard set (a unit step on every output, a ramp,
+# a ramp then hold, a sinusoid and a constant, scaled to the horizon). Each [[reference]] adds one:
+#   kind = constant | step | ramp | ramp_then_hold | sinusoid; a list gives one value per tracked output;
+#   times in samples, or in seconds with time = "seconds".
+[[reference]]
+name = "unit step"
+kind = "step"
+value = [1.0]
+start = 1.0
+time = "seconds"
+
+[[reference]]
+name = "slow sine"
+kind = "sinusoid"
+amplitude = [0.5]
+period = 20.0
+time = "seconds"
+
+# [estimator]                        # optional state estimator (24) for Theorem 3 (needs C):
+# W = [1e-6, 1e-6]                   #   Kalman filter from the process / measurement noise covariances ...
+# V = [1e-4]
+# poles = [0.5, 0.6]                 #   ... or placed estimator poles (complex as "0.5+0.1j")
+"""
 
 
 # ----------------------------------------------------------------------------- errors
@@ -296,6 +364,12 @@ def _check_kind(path, key: str, value, kind: str):
         if not isinstance(value, (list, tuple)) or not all(isinstance(s, str) for s in value):
             raise _err(path, key, f"expected a list of strings, found {_found(value)}")
         return tuple(value)
+    if kind == "tables":
+        if isinstance(value, Mapping):
+            return [dict(value)]
+        if isinstance(value, (list, tuple)) and value and all(isinstance(t, Mapping) for t in value):
+            return [dict(t) for t in value]
+        raise _err(path, key, f"expected a table or a non-empty list of tables ([[{key}]]), found {_found(value)}")
     if kind == "table":
         if not isinstance(value, Mapping):
             raise _err(path, key, f"expected a table, found {_found(value)}")
@@ -347,37 +421,38 @@ def _complex_poles(path, value):
     return np.array(out)
 
 
-def _reference(path, table: dict, *, K: int, r: int, dt: float | None) -> tuple[str, np.ndarray]:
+def _reference(path, table: dict, *, K: int, r: int, dt: float | None,
+               prefix: str = "reference") -> tuple[str, np.ndarray]:
     if "kind" not in table:
-        raise _err(path, "reference.kind", f"expected one of {sorted(REFERENCE_KINDS)}, found no such key")
+        raise _err(path, f"{prefix}.kind", f"expected one of {sorted(REFERENCE_KINDS)}, found no such key")
     kind = table["kind"]
     if not isinstance(kind, str) or kind not in REFERENCE_PARAMS:
-        raise _err(path, "reference.kind", f"expected one of {sorted(REFERENCE_PARAMS)}, found {_found(kind)}")
+        raise _err(path, f"{prefix}.kind", f"expected one of {sorted(REFERENCE_PARAMS)}, found {_found(kind)}")
     name = table.get("name", kind)
     if not isinstance(name, str):
-        raise _err(path, "reference.name", f"expected a string, found {_found(name)}")
+        raise _err(path, f"{prefix}.name", f"expected a string, found {_found(name)}")
     time = table.get("time", "samples")
     if time not in ("samples", "seconds"):
-        raise _err(path, "reference.time", f"expected 'samples' or 'seconds', found {_found(time)}")
+        raise _err(path, f"{prefix}.time", f"expected 'samples' or 'seconds', found {_found(time)}")
     if time == "seconds" and dt is None:
-        raise _err(path, "reference.time", "expected a sample time 'dt' when times are in seconds, found no dt")
+        raise _err(path, f"{prefix}.time", "expected a sample time 'dt' when times are in seconds, found no dt")
     allowed = REFERENCE_PARAMS[kind]
     params = {}
     for key, value in table.items():
         if key in ("kind", "name", "time"):
             continue
         if key not in allowed:
-            raise _err(path, f"reference.{key}", f"expected a parameter of a {kind} reference "
+            raise _err(path, f"{prefix}.{key}", f"expected a parameter of a {kind} reference "
                                                  f"({', '.join(allowed)}), found unknown key")
-        arr = _check_kind(path, f"reference.{key}", value, "array")
+        arr = _check_kind(path, f"{prefix}.{key}", value, "array")
         if arr.ndim > 1:
-            raise _err(path, f"reference.{key}", f"expected a number or one number per tracked output (r = {r}), "
+            raise _err(path, f"{prefix}.{key}", f"expected a number or one number per tracked output (r = {r}), "
                                                  f"found shape {arr.shape}")
         params[key] = arr
     if allowed[0] not in params:
-        raise _err(path, f"reference.{allowed[0]}", f"expected the parameter of a {kind} reference, found no such key")
+        raise _err(path, f"{prefix}.{allowed[0]}", f"expected the parameter of a {kind} reference, found no such key")
     if kind == "ramp_then_hold" and "hold" not in params:
-        raise _err(path, "reference.hold", "expected the hold time of a ramp_then_hold reference, found no such key")
+        raise _err(path, f"{prefix}.hold", "expected the hold time of a ramp_then_hold reference, found no such key")
     if time == "seconds" and kind != "constant":
         params["dt"] = dt
     try:
@@ -386,7 +461,7 @@ def _reference(path, table: dict, *, K: int, r: int, dt: float | None) -> tuple[
         msg = str(exc)
         head = msg.split(":", 1)[0].strip()
         key = head if head in allowed else "reference"
-        raise _err(path, f"reference.{key}" if key in allowed else "reference", msg) from None
+        raise _err(path, f"{prefix}.{key}" if key in allowed else prefix, msg) from None
     return name, ref
 
 
@@ -464,29 +539,32 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
         A key is missing, unknown, of the wrong type or shape, or the core rejected the model
         (the core's message is kept, prefixed by the file and the key).
     """
-    from ..estimation import estimator_from_poles, kalman_estimator
     from ..problem import TrackingProblem
 
     if not isinstance(data, Mapping):
         raise ModelFileError(f"{path}: expected a table of model keys at the top level, found {_found(data)}")
-    unknown = [k for k in data if k not in MODEL_KEYS]
-    if unknown:
-        raise _err(path, unknown[0], f"expected one of the model keys {', '.join(MODEL_KEYS)}, found unknown key")
+    problems = _Problems(path)
+    for k in data:
+        if k not in MODEL_KEYS:
+            problems.add(_err(path, k, f"expected one of the model keys {', '.join(MODEL_KEYS)}, found unknown key"))
     vals: dict[str, Any] = {}
     for key, (required, kind) in MODEL_KEYS.items():
         if key not in data:
             if required:
-                raise _err(path, key, f"expected a required {'table' if kind == 'table' else 'entry'}, "
-                                      "found no such key")
+                problems.add(_err(path, key, f"expected a required {'table' if kind == 'table' else 'entry'}, "
+                                             "found no such key"))
             continue
-        vals[key] = _check_kind(path, key, data[key], kind)
+        with problems.collect():
+            vals[key] = _check_kind(path, key, data[key], kind)
     continuous = vals.get("continuous", False)
     dt = vals.get("dt")
-    if dt is not None and dt <= 0:
-        raise _err(path, "dt", f"expected a positive sample time, found {dt!r}")
-    if continuous and dt is None:
-        raise _err(path, "dt", "expected a sample time for the zero-order-hold discretization (continuous = true), "
-                               "found no such key")
+    with problems.collect():
+        if dt is not None and dt <= 0:
+            raise _err(path, "dt", f"expected a positive sample time, found {dt!r}")
+        if continuous and dt is None:
+            raise _err(path, "dt", "expected a sample time for the zero-order-hold discretization (continuous = "
+                                   "true), found no such key")
+    problems.raise_if_any()  # the problem cannot be built from broken keys: report every problem found so far
     kw = dict(Q1=vals["Q1"], Q2=vals["Q2"], R=vals["R"], C=vals.get("C"), name=vals["name"],
               description=vals.get("description", ""), source=vals.get("source", f"model file {path}"),
               state_labels=vals.get("state_labels"), input_labels=vals.get("input_labels"),
@@ -498,10 +576,15 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
             problem = TrackingProblem(A=vals["A"], B=vals["B"], Cr=vals["Cr"], dt=dt, **kw)
     except (LQTError, ValueError) as exc:
         raise _wrap_core(path, exc, "A") from None
-    x0 = _finite_vector(path, "x0", vals["x0"], problem.n, "one per state")
+    x0 = np.zeros(problem.n)
+    if "x0" in vals:
+        with problems.collect():
+            x0 = _finite_vector(path, "x0", vals["x0"], problem.n, "one per state")
     notes = vals.get("notes", "")
+    K = None
     if "horizon" in vals:
-        K = _bounded_horizon(path, vals["horizon"], problem)
+        with problems.collect():
+            K = _bounded_horizon(path, vals["horizon"], problem)
     else:
         K, why = _default_horizon(problem)
         if horizon_memory(K, problem) > MAX_HORIZON_BYTES:
@@ -510,39 +593,177 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
                 f"MAX_HORIZON_BYTES = {_bytes(MAX_HORIZON_BYTES)}")
         if why:
             notes = (notes + "\n" if notes else "") + why
-    ref_name, ref = _reference(path, vals["reference"], K=K, r=problem.r, dt=dt)
+    references: dict[str, np.ndarray] = {}
+    if K is not None and "reference" in vals:
+        tables = vals["reference"]
+        for i, table in enumerate(tables):
+            prefix = "reference" if len(tables) == 1 else f"reference[{i}]"
+            with problems.collect():
+                ref_name, ref = _reference(path, table, K=K, r=problem.r, dt=dt, prefix=prefix)
+                if ref_name in references:
+                    raise _err(path, f"{prefix}.name", f"expected a name unique among the references, found "
+                                                       f"{ref_name!r} twice (give each [[reference]] a 'name')")
+                references[ref_name] = ref
+    elif K is not None and "reference" not in data:
+        references = default_references(problem, K)
+    r_const = None
     if "r_const" in vals:
-        r_const = _finite_vector(path, "r_const", vals["r_const"], problem.r, "one per tracked output")
-    else:
-        r_const = ref[-1].copy()
+        with problems.collect():
+            r_const = _finite_vector(path, "r_const", vals["r_const"], problem.r, "one per tracked output")
+    elif references:
+        r_const = next(iter(references.values()))[-1].copy()
     estimator = None
     if "estimator" in vals:
-        est = vals["estimator"]
-        bad = [k for k in est if k not in ESTIMATOR_KEYS]
-        if bad:
-            raise _err(path, f"estimator.{bad[0]}", f"expected one of {', '.join(ESTIMATOR_KEYS)}, found unknown key")
-        if problem.C is None:
-            raise _err(path, "C", "expected a measured-output matrix C for the [estimator], found no such key")
-        W = None if "W" not in est else _check_kind(path, "estimator.W", est["W"], "array")
-        V = None if "V" not in est else _check_kind(path, "estimator.V", est["V"], "array")
-        try:
-            if "poles" in est:
-                estimator = estimator_from_poles(problem, _complex_poles(path, est["poles"]), W=W, V=V)
-            elif W is not None and V is not None:
-                estimator = kalman_estimator(problem, W, V)
-            else:
-                raise _err(path, "estimator", "expected 'poles', or both noise covariances 'W' and 'V', "
-                                              f"found keys {sorted(est)}")
-        except ModelFileError:
-            raise
-        except (LQTError, ValueError) as exc:
-            head = str(exc).split(":", 1)[0].strip()
-            key = f"estimator.{head}" if head in ESTIMATOR_KEYS else "estimator"
-            raise _err(path, key, str(exc)) from None
+        with problems.collect():
+            estimator = _estimator(path, vals["estimator"], problem)
+    problems.raise_if_any()
     tags = tuple(vals.get("tags", ())) + ("model-file", problem.case)
     return Variant(name=vals["name"], description=vals.get("description", ""), source=problem.source,
-                   problem=problem, x0=x0, r_const=r_const, horizon=K, references={ref_name: ref},
+                   problem=problem, x0=x0, r_const=r_const, horizon=K, references=references,
                    estimator=estimator, tags=tags, notes=notes)
+
+
+def variant_from_problem(problem, *, x0=None, r_const=None, references=None, horizon: int | None = None,
+                         estimator=None, name: str | None = None, description: str = "") -> Variant:
+    """A :class:`Variant` of a :class:`~lqt_verify.problem.TrackingProblem` with the defaults of a model file.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+    x0 : (n,) array_like, optional
+        Initial state (default: zeros).
+    r_const : (r,) array_like, optional
+        Constant reference r∞ of Theorems 1–3 (default: the first reference's last sample).
+    references : mapping name → (K + 1, r) array, or a sequence of such arrays, optional
+        Default: :func:`default_references` (the catalogue's set scaled to the model). All of one length K + 1.
+    horizon : int, optional
+        Steps K (default: the references' length − 1, else :func:`~lqt_verify.design.settling_horizon`).
+
+    Raises
+    ------
+    InputError
+        A vector of the wrong size or with non-finite values, references of different lengths or not (K + 1, r).
+    """
+    from ..problem import TrackingProblem
+
+    if not isinstance(problem, TrackingProblem):
+        raise InputError(f"problem: expected a TrackingProblem, found {type(problem).__name__}")
+    where = "<problem>"
+    x0v = np.zeros(problem.n) if x0 is None else _finite_vector(where, "x0", np.asarray(x0, dtype=float), problem.n,
+                                                              "one per state")
+    refs: dict[str, np.ndarray] = {}
+    if references is not None:
+        items = references.items() if isinstance(references, Mapping) else \
+            ((f"reference {i + 1}", ref) for i, ref in enumerate(references))
+        for ref_name, ref in items:
+            arr = np.array(ref, dtype=float)
+            if arr.ndim == 1 and problem.r == 1:
+                arr = arr[:, None]
+            if arr.ndim != 2 or arr.shape[1] != problem.r or arr.shape[0] < 2 or not np.all(np.isfinite(arr)):
+                raise InputError(f"references[{ref_name!r}]: expected a finite (K + 1, r = {problem.r}) array with "
+                                 f"K ≥ 1, found shape {arr.shape}")
+            refs[str(ref_name)] = arr
+        lengths = {a.shape[0] for a in refs.values()}
+        if len(lengths) > 1:
+            raise InputError(f"references: expected arrays of one length K + 1, found lengths {sorted(lengths)}")
+    notes = ""
+    if horizon is not None:
+        K = _check_kind(where, "horizon", horizon, "int")
+    elif refs:
+        K = next(iter(refs.values())).shape[0] - 1
+    else:
+        K, notes = _default_horizon(problem)
+        K = min(K, max_horizon(problem))
+    if refs and next(iter(refs.values())).shape[0] != K + 1:
+        raise InputError(f"references: expected K + 1 = {K + 1} rows (horizon = {K}), "
+                         f"found {next(iter(refs.values())).shape[0]}")
+    if not refs:
+        refs = default_references(problem, K)
+    rc = next(iter(refs.values()))[-1].copy() if r_const is None else \
+        _finite_vector(where, "r_const", np.asarray(r_const, dtype=float), problem.r, "one per tracked output")
+    return Variant(name=name or problem.name or "problem", description=description or problem.description,
+                   source=problem.source, problem=problem, x0=x0v, r_const=rc, horizon=K, references=refs,
+                   estimator=estimator, tags=("python", problem.case), notes=notes)
+
+
+def _estimator(path, est: dict, problem):
+    """The estimator (24) of an ``[estimator]`` table (Kalman from W, V, or placed ``poles``)."""
+    from ..estimation import estimator_from_poles, kalman_estimator
+
+    bad = [k for k in est if k not in ESTIMATOR_KEYS]
+    if bad:
+        raise _err(path, f"estimator.{bad[0]}", f"expected one of {', '.join(ESTIMATOR_KEYS)}, found unknown key")
+    if problem.C is None:
+        raise _err(path, "C", "expected a measured-output matrix C for the [estimator], found no such key")
+    W = None if "W" not in est else _check_kind(path, "estimator.W", est["W"], "array")
+    V = None if "V" not in est else _check_kind(path, "estimator.V", est["V"], "array")
+    try:
+        if "poles" in est:
+            return estimator_from_poles(problem, _complex_poles(path, est["poles"]), W=W, V=V)
+        if W is not None and V is not None:
+            return kalman_estimator(problem, W, V)
+        raise _err(path, "estimator", "expected 'poles', or both noise covariances 'W' and 'V', "
+                                      f"found keys {sorted(est)}")
+    except ModelFileError:
+        raise
+    except (LQTError, ValueError) as exc:
+        head = str(exc).split(":", 1)[0].strip()
+        key = f"estimator.{head}" if head in ESTIMATOR_KEYS else "estimator"
+        raise _err(path, key, str(exc)) from None
+
+
+def default_references(problem, K: int) -> dict[str, np.ndarray]:
+    """The references of a model file without ``[reference]``: the catalogue's set
+    (:func:`~lqt_verify.models.catalogue.standard_references`) scaled to the model.
+
+    Unit amplitude on every tracked output (in the output's units); times scaled to the horizon K (by default
+    :func:`~lqt_verify.design.settling_horizon`, ≈ 40 closed-loop time constants): the step at
+    min(10, K/10) samples, sinusoid period max(20, K/4) samples, ramp held after half a period, ramp slope
+    reaching the amplitude at the hold. Rows r_0 … r_K, times in seconds of ``dt`` (1 when the model has none).
+    """
+    from .catalogue import standard_references
+
+    dt = problem.dt if problem.dt else 1.0
+    period = max(20.0, K / 4.0)
+    hold = period / 2.0
+    ones = np.ones(problem.r)
+    refs = standard_references(K, dt, amplitude=ones, slope=ones / (hold * dt), period=period * dt, hold=hold * dt,
+                               start=max(1, min(10, K // 10)) * dt)
+    return {name: np.asarray(ref, dtype=float) for name, ref in refs.items()}
+
+
+class _Problems:
+    """Every problem of one model file, collected so that one :class:`ModelFileError` lists them all."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        self.items: list[ModelFileError] = []
+
+    def add(self, exc: ModelFileError) -> None:
+        self.items.append(exc)
+
+    def collect(self):
+        import contextlib
+
+        @contextlib.contextmanager
+        def _ctx():
+            try:
+                yield
+            except ModelFileError as exc:
+                self.items.append(exc)
+        return _ctx()
+
+    def raise_if_any(self) -> None:
+        if not self.items:
+            return
+        if len(self.items) == 1:
+            raise self.items[0]
+        prefix = f"{self.path}: "
+        texts = [str(e)[len(prefix):] if str(e).startswith(prefix) else str(e) for e in self.items]
+        err = ModelFileError(f"{self.path}: {len(texts)} problems: " +
+                             "; ".join(f"({i}) {t}" for i, t in enumerate(texts, 1)))
+        err.problems = texts
+        raise err
 
 
 def load_model(path) -> Variant:
@@ -604,14 +825,18 @@ def _toml_value(value) -> str:
 
 def _to_toml(data: Mapping[str, Any]) -> str:
     lines = []
-    tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+    def is_tables(v):
+        return isinstance(v, (list, tuple)) and bool(v) and all(isinstance(t, Mapping) for t in v)
+
+    tables = {k: v for k, v in data.items() if isinstance(v, Mapping) or is_tables(v)}
     for key, value in data.items():
         if key not in tables:
             lines.append(f"{key} = {_toml_value(value)}")
     for key, table in tables.items():
-        lines.append(f"\n[{key}]")
-        for k, v in table.items():
-            lines.append(f"{k} = {_toml_value(v)}")
+        for one in (table if is_tables(table) else [table]):
+            lines.append(f"\n[[{key}]]" if is_tables(table) else f"\n[{key}]")
+            for k, v in one.items():
+                lines.append(f"{k} = {_toml_value(v)}")
     return "\n".join(lines) + "\n"
 
 

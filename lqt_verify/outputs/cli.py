@@ -31,6 +31,8 @@ import sys
 import time
 from typing import Sequence
 
+import numpy as np
+
 from ..errors import InputError, LQTError
 from ..results import ERROR, REFUTED
 
@@ -85,6 +87,23 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--jobs", type=int, default=None, metavar="J",
                     help="parallel worker processes (default: the number of CPUs)")
     pr.add_argument("--only", nargs="+", metavar="CHECK_ID", help="run only these checks")
+
+    pd = sub.add_parser("design", help="print or export the tracker's gains Kx, KQ, KS, M, P and certificates",
+                        description="Design the tracker (9)/(14) of one model and print its gains (Kx, KQ, KS, M, "
+                                    "F, P), the case and the certificates; --json prints them as JSON, --mat FILE "
+                                    "writes a MATLAB .mat file. Exit 1 when the design fails, 2 for bad input.")
+    dsrc = pd.add_mutually_exclusive_group(required=True)
+    dsrc.add_argument("--variant", metavar="NAME", help="a built-in variant (see `lqt-verify variants`)")
+    dsrc.add_argument("--model", metavar="FILE", help="a model file (.toml, .npz or .mat)")
+    dout = pd.add_mutually_exclusive_group()
+    dout.add_argument("--json", action="store_true", help="print the gains and certificates as JSON")
+    dout.add_argument("--mat", metavar="FILE", help="write the gains and certificates to a MATLAB .mat file")
+
+    pt = sub.add_parser("template", help="write a commented model file to start from",
+                        description="Write a commented TOML model file (it loads and checks as it is) to FILE, "
+                                    "or print it with '-'. Never overwrites an existing file (exit 2).")
+    pt.add_argument("file", nargs="?", default="model.toml", metavar="FILE",
+                    help="where to write it (default: model.toml; '-' prints it)")
 
     pg = sub.add_parser("campaign", help="run the checks over populations of systems (dask.distributed)",
                         description="Run a campaign SPEC.toml (random systems, perturbation families, model files) "
@@ -192,6 +211,79 @@ def _cmd_check(args, out) -> int:
                 counts[r.verdict] = counts.get(r.verdict, 0) + 1
             print(", ".join(f"{n} {v}" for v, n in counts.items()), file=out)
     return _exit_code(results)
+
+
+def design_payload(variant) -> dict:
+    """The tracker of ``variant`` as plain data: gains Kx, KQ, KS, M, F, P (lists of rows), case, certificates."""
+    from ..design import design
+    from ..results import to_jsonable
+
+    t = design(variant.problem)
+    p = variant.problem
+    return to_jsonable({
+        "model": variant.name, "n": p.n, "m": p.m, "r": p.r, "dt": p.dt, "case": t.case,
+        "law": {"preview (15)": "u_k = -Kx x_k + KQ r_{k+1} - KS r_{k+2}",
+                "extrapolation (17)": "u_k = -Kx x_k + KS r_k + (KQ - 2 KS) r_{k+1}"},
+        **{name: np.asarray(getattr(t, name)) for name in ("Kx", "KQ", "KS", "M", "F", "P")},
+        "certificates": t.certificates.as_dict()})
+
+
+def _cmd_design(args, out) -> int:
+    variant = _load(args)
+    payload = design_payload(variant)
+    if args.json:
+        print(json.dumps(payload, indent=1, default=str), file=out)
+        return EXIT_OK
+    if args.mat:
+        import scipy.io
+
+        path = os.path.abspath(args.mat)
+        if not path.lower().endswith(".mat"):
+            raise InputError(f"--mat: expected a file name ending in .mat, found {args.mat!r}")
+        certs = {k: (np.nan if v is None else v) for k, v in payload["certificates"].items()
+                 if isinstance(v, (int, float, list))}
+        data = {k: np.asarray(payload[k], dtype=float) for k in ("Kx", "KQ", "KS", "M", "F", "P")}
+        data.update(case=payload["case"], model=payload["model"], dt=np.nan if payload["dt"] is None else payload["dt"],
+                    certificates=certs)
+        tmp = f"{path}.tmp{os.getpid()}.mat"
+        try:
+            scipy.io.savemat(tmp, data)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        print(f"wrote Kx, KQ, KS, M, F, P, case, certificates of {variant.name} to {path}", file=out)
+        return EXIT_OK
+    print(f"{variant.name}: case {payload['case']} (n = {payload['n']}, m = {payload['m']}, r = {payload['r']})",
+          file=out)
+    for line in payload["law"].values():
+        print(f"  {line}", file=out)
+    with np.printoptions(precision=6, linewidth=120, suppress=False):
+        for name in ("Kx", "KQ", "KS", "M", "F", "P"):
+            print(f"{name} =\n{np.asarray(payload[name])}", file=out)
+    c = payload["certificates"]
+    print(f"certificates: relative DARE residual {c['dare_residual']:.3e} (tolerance {c['dare_residual_tol']:.1e}), "
+          f"rho(A - B Kx) = {c['spectral_radius']:.6g}, rank F = {c['rank_F']} (expected {c['expected_rank_F']}), "
+          f"cond F = {c['cond_F']:.4g}, ||F M - I|| = {c['FM_minus_I']:.3e}", file=out)
+    return EXIT_OK
+
+
+def _cmd_template(args, out) -> int:
+    from ..models.modelfile import TEMPLATE
+
+    if args.file == "-":
+        out.write(TEMPLATE)
+        return EXIT_OK
+    path = os.path.abspath(args.file)
+    if os.path.exists(path):
+        raise InputError(f"template: expected a new file, found that {args.file!r} exists (not overwritten)")
+    try:
+        with open(path, "x", encoding="utf-8") as fh:
+            fh.write(TEMPLATE)
+    except FileNotFoundError:
+        raise InputError(f"template: expected an existing folder for {args.file!r}, found none") from None
+    print(f"wrote {args.file}: edit it, then run  lqt-verify check --model {args.file}", file=out)
+    return EXIT_OK
 
 
 class _Progress:
@@ -307,6 +399,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_check(args, sys.stdout)
         if args.command == "campaign":
             return _cmd_campaign(args, sys.stdout)
+        if args.command == "design":
+            return _cmd_design(args, sys.stdout)
+        if args.command == "template":
+            return _cmd_template(args, sys.stdout)
         return _cmd_report(args, sys.stdout, argv)
     except _UsageError as exc:
         print(str(exc).splitlines()[0] if str(exc) else "lqt-verify: usage error", file=sys.stderr)

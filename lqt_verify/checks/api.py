@@ -1,0 +1,47 @@
+"""The Python entry point of the checks: :func:`check` runs them on one :class:`~lqt_verify.problem.TrackingProblem`
+with the defaults of a model file (re-exported as :func:`lqt_verify.check`)."""
+
+from __future__ import annotations
+
+from ..errors import InputError
+
+__all__ = ["check"]
+
+
+def check(problem, *, x0=None, r_const=None, references=None, only=None, horizon=None, estimator=None):
+    """Run the suite's checks of the paper's claims on one :class:`TrackingProblem`.
+
+    The defaults are a model file's (:func:`lqt_verify.models.modelfile.variant_from_problem`): ``x0`` zeros,
+    ``references`` the catalogue's set scaled to the model (step, ramp, ramp-then-hold, sinusoid, constant),
+    ``r_const`` the first reference's last sample, ``horizon`` the settling horizon (or the references' length).
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+    x0, r_const : array_like, optional
+    references : mapping name → (K + 1, r) array, or a sequence of arrays, optional
+    only : sequence of str, optional
+        Check ids (``lqt-verify checks`` lists them); default all.
+
+    Returns
+    -------
+    lqt_verify.results.Results
+        A list of :class:`~lqt_verify.results.CheckResult` (displayed as a table in a notebook).
+
+    Raises
+    ------
+    InputError
+        Bad ``x0``/``r_const``/``references``, or an unknown check id in ``only``.
+    """
+    from ..models.modelfile import variant_from_problem
+    from ..results import Results
+    from . import check_ids, run_checks
+
+    if only is not None:
+        only = [only] if isinstance(only, str) else list(only)
+        unknown = [c for c in only if c not in check_ids()]
+        if unknown:
+            raise InputError(f"only: expected check ids among {check_ids()}, found {', '.join(unknown)}")
+    variant = variant_from_problem(problem, x0=x0, r_const=r_const, references=references, horizon=horizon,
+                                   estimator=estimator)
+    return Results(run_checks(variant, only=only))
