@@ -553,19 +553,33 @@ def _reference_table(kind: str, amp: np.ndarray) -> dict:
 
 
 def _horizon(model: dict) -> int:
-    """The settling horizon of the model's closed loop (clipped to RANDOM_HORIZON_CAP; 300 without a DARE)."""
-    from ..design import settling_horizon
-    from ..problem import TrackingProblem
+    """The settling horizon K = ⌈40 / −ln ρ(A − B K_x)⌉ of the model's closed loop, clipped to [50,
+    RANDOM_HORIZON_CAP] (the rule of :func:`lqt_verify.design.settling_horizon`), from scipy's DARE of (9) with
+    Q = C̄ᵀQ1C̄ + C_rᵀQ2C_r; 300 steps when that DARE fails or its loop is not stable. It only sets the
+    simulation length: the checks certify their own design."""
+    import scipy.linalg as sla
 
-    kw = dict(Q1=model["Q1"], Q2=model["Q2"], R=model["R"])
     try:
+        A, B, Cr = (np.asarray(model[k], dtype=float) for k in ("A", "B", "Cr"))
         if model.get("continuous"):
-            p = TrackingProblem.from_continuous(model["A"], model["B"], model["Cr"], dt=model["dt"], **kw)
-        else:
-            p = TrackingProblem(A=model["A"], B=model["B"], Cr=model["Cr"], dt=model.get("dt"), **kw)
-        return settling_horizon(p, cap=RANDOM_HORIZON_CAP)
-    except LQTError:
+            from scipy.signal import cont2discrete
+
+            n, m = B.shape
+            A, B, *_ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), model["dt"], method="zoh")
+        Cbar = np.eye(A.shape[0]) - np.linalg.pinv(Cr) @ Cr
+        Q = Cbar.T @ np.asarray(model["Q1"]) @ Cbar + Cr.T @ np.asarray(model["Q2"]) @ Cr
+        R = np.asarray(model["R"], dtype=float)
+        with np.errstate(all="ignore"):
+            P = sla.solve_discrete_are(A, B, 0.5 * (Q + Q.T), R)
+            K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+            rho = float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+    except (ValueError, np.linalg.LinAlgError):
         return 300
+    if not np.isfinite(rho) or rho >= 1.0:
+        return 300
+    if rho <= math.exp(-40.0 / 50):
+        return 50
+    return int(min(RANDOM_HORIZON_CAP, max(50, math.ceil(40.0 / -math.log(rho)))))
 
 
 def _model_of_variant(v, *, name: str) -> dict:

@@ -1,0 +1,214 @@
+"""Campaigns on dask.distributed (issue 12): determinism across engines, resume, a killed worker, --models,
+malformed specs, per-system faults.
+
+One LocalCluster (2 worker processes, one thread each, on this machine only) serves the whole module. The
+200-system campaign uses the cheap certificate checks only, so that the serial reference run stays short.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqt_verify.outputs import campaign as cp
+from lqt_verify.outputs.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+CHEAP = ["closed_loop_stable", "eq12_nonsingular", "rank_F", "phi_nilpotent", "thm2_zero_error"]
+
+
+def _spec(count, *, seed=5, chunk_size=20, only=CHEAP, **pop):
+    return cp.parse_spec({"seed": seed, "chunk_size": chunk_size, "checks": {"only": only},
+                          "population": [dict({"family": "random", "count": count}, **pop)]})
+
+
+def _verdicts(df):
+    cols = sorted(c for c in df.columns if c.startswith("v:") or c.startswith("k:"))
+    df = df.sort_values(["pop_index", "index"])[["pop_index", "index", "seed", "error_class"] + cols]
+    return df.astype(object).where(df.notna(), "-").reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                           host="127.0.0.1")
+    cl = Client(cluster)
+    cl.run(cp.costly_checks)  # import the check modules on the workers once
+    yield cl
+    cl.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def serial200(tmp_path_factory):
+    spec = _spec(200)
+    out = tmp_path_factory.mktemp("serial200")
+    summary = cp.run_campaign(spec, out, workers=0, progress=None)
+    return spec, out, summary
+
+
+def test_distributed_equals_serial(serial200, client, tmp_path):
+    """200 systems: the 2-worker cluster gives the serial run's verdicts and key measurements, system for system."""
+    spec, out_serial, summary = serial200
+    assert summary["systems"] == 200
+    dist = cp.run_campaign(spec, tmp_path, client=client, progress=None)
+    a = _verdicts(cp.read_store(cp.store_dir(out_serial, spec)))
+    b = _verdicts(cp.read_store(cp.store_dir(tmp_path, spec)))
+    assert len(a) == len(b) == 200
+    assert a.equals(b)
+    assert dist["checks"] == summary["checks"]
+    # the summary's counts are the store's (read with pandas)
+    assert sum(summary["checks"]["rank_F"].values()) + sum(summary["errors"].values()) == 200
+
+
+def test_resume_after_interruption(tmp_path):
+    spec = _spec(30, chunk_size=5, seed=11)
+    cp.run_campaign(spec, tmp_path / "full", workers=0, progress=None)
+    part = cp.run_campaign(spec, tmp_path / "part", workers=0, progress=None, max_chunks=2)  # interrupted
+    assert part["systems"] == 10 and part["chunks"]["stored"] == 2
+    stored = {p.name: p.stat().st_mtime_ns for p in cp.store_dir(tmp_path / "part", spec).glob("chunk-*.parquet")}
+    res = cp.run_campaign(spec, tmp_path / "part", workers=0, progress=None, resume=True)
+    assert res["run"]["new_systems"] == 20  # the two finished chunks were skipped ...
+    after = {p.name: p.stat().st_mtime_ns for p in cp.store_dir(tmp_path / "part", spec).glob("chunk-*.parquet")}
+    assert all(after[k] == v for k, v in stored.items())  # ... and not rewritten
+    a = _verdicts(cp.read_store(cp.store_dir(tmp_path / "full", spec)))
+    b = _verdicts(cp.read_store(cp.store_dir(tmp_path / "part", spec)))
+    assert a.equals(b)
+
+
+def test_killed_worker_loses_nothing_duplicates_nothing(serial200, client, tmp_path):
+    """Kill one of the two worker processes once the first chunk is stored: its chunks are recomputed on the
+    other worker (or its restarted nanny), every system is stored once, with the serial verdicts."""
+    spec = _spec(60, chunk_size=3)
+    store = cp.store_dir(tmp_path, spec)
+    pids = client.run(os.getpid)
+    victim = sorted(pids.values())[0]
+    killed = []
+
+    def killer():
+        t0 = time.time()
+        while time.time() - t0 < 60:
+            if store.is_dir() and any(store.glob("chunk-*.parquet")):
+                os.kill(victim, signal.SIGKILL)
+                killed.append(len(list(store.glob("chunk-*.parquet"))))
+                return
+            time.sleep(0.01)
+
+    th = threading.Thread(target=killer)
+    th.start()
+    summary = cp.run_campaign(spec, tmp_path, client=client, progress=None)
+    th.join()
+    assert killed, "the worker was not killed"
+    assert killed[0] < spec.n_chunks, "the run finished before the worker was killed"
+    assert summary["chunks"]["failed"] == {}
+    df = cp.read_store(store)
+    assert len(df) == 60 and not df.duplicated(["pop_index", "index"]).any()
+    # a system's seed depends on (campaign seed, population, index) only: these are the first 60 of serial200
+    a = _verdicts(df)
+    b = _verdicts(cp.read_store(cp.store_dir(serial200[1], serial200[0])))
+    assert a.equals(b.iloc[:60].reset_index(drop=True))
+    client.wait_for_workers(2, timeout=30)
+
+
+def test_models_counts_equal_check(tmp_path, capsys):
+    """`campaign --models examples/` counts = the verdicts of `check --model` on each file."""
+    only = ["rank_F", "thm1_stability", "thm2_zero_error", "phi_nilpotent", "extrapolation_energy", "ramp_error"]
+    rc = main(["campaign", "--models", str(EXAMPLES), "--workers", "0", "--out", str(tmp_path), "--checks", *only])
+    assert rc == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    files = sorted(EXAMPLES.glob("*.toml"))
+    assert summary["systems"] == len(files) >= 2
+    expected: dict = {}
+    for f in files:
+        for r in _check_json(capsys, f, only):
+            expected.setdefault(r["id"], {}).setdefault(r["verdict"], 0)
+            expected[r["id"]][r["verdict"]] += 1
+    assert summary["checks"] == expected
+    assert (tmp_path / "campaign.html").read_text().count("<svg") >= 1
+
+
+def _check_json(capsys, path, only):
+    capsys.readouterr()
+    main(["check", "--model", str(path), "--json", "--only", *only])
+    data = json.loads(capsys.readouterr().out)
+    return data["results"] if isinstance(data, dict) else data
+
+
+@pytest.mark.parametrize("pop, key", [
+    ({"family": "bogus", "count": 1}, "family"),
+    ({"family": "random", "count": -1}, "count"),
+    ({"family": "random", "count": 1, "n": [0, 3]}, "n"),
+    ({"family": "random", "count": 1, "n": [1, 1], "case": "over"}, "n"),  # r > n
+    ({"family": "models", "paths": ["no-such-model.toml"]}, "paths"),
+    ({"family": "perturbation", "model": "no-such-model.toml", "count": 2}, "model"),
+    ({"family": "perturbation", "variant": "no-such-variant", "count": 2}, "variant"),
+    ({"family": "random", "count": 1, "kind": "chaotic"}, "kind"),
+])
+def test_spec_errors_exit_2(tmp_path, capsys, pop, key):
+    from lqt_verify.errors import InputError
+
+    with pytest.raises(cp.SpecError, match=key) as exc:
+        cp.parse_spec({"population": [pop]}, base_dir=tmp_path)
+    assert isinstance(exc.value, InputError)
+    spec = tmp_path / "spec.toml"
+    body = "\n".join(f"{k} = {json.dumps(v)}" for k, v in pop.items())
+    spec.write_text(f"[[population]]\n{body}\n")
+    assert main(["campaign", str(spec), "--workers", "0", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lqt-verify: error: campaign spec") and "Traceback" not in err
+
+
+def test_missing_spec_file_exit_2(tmp_path, capsys):
+    assert main(["campaign", str(tmp_path / "none.toml"), "--workers", "0"]) == 2
+    assert "campaign spec" in capsys.readouterr().err
+
+
+def test_raising_check_is_error_and_timeout_recorded(tmp_path, monkeypatch):
+    from lqt_verify.checks import CHECKS
+
+    fn, claim, eqs = CHECKS["rank_F"]
+
+    def boom(model):
+        raise ZeroDivisionError("injected")
+
+    monkeypatch.setitem(CHECKS, "rank_F", (boom, claim, eqs))
+    spec = _spec(4, chunk_size=4, only=["rank_F", "closed_loop_stable"])
+    rows = cp.run_chunk(spec.data, 0)
+    assert [r["v:rank_F"] for r in rows if not r["error_class"]] == ["error"] * sum(not r["error_class"] for r in rows)
+    assert all("ZeroDivisionError: injected" in r["reason:rank_F"] for r in rows if not r["error_class"])
+    assert all(r["v:closed_loop_stable"] == "confirmed" for r in rows if not r["error_class"])
+    late = cp.run_chunk(spec.data, 0, timeout=1e-12)
+    assert [r["error_class"] for r in late] == ["ChunkTimeout"] * 4
+
+
+def test_sampling_rate_and_wilson():
+    spec = cp.parse_spec({"checks": {"only": ["rank_F", "literal_cost_8"], "sample": {"literal_cost_8": 0.3}},
+                          "population": [{"family": "random", "count": 1}]})
+    picks = [("literal_cost_8" in cp.checks_for(spec, s)) for s in range(2000)]
+    assert all("rank_F" in cp.checks_for(spec, s) for s in range(50))
+    assert 0.25 < np.mean(picks) < 0.35
+    assert cp.checks_for(spec, 17) == cp.checks_for(spec, 17)
+    lo, hi = cp.wilson_interval(0, 10)
+    assert lo == 0 and abs(hi - 0.2775) < 1e-3  # Wilson (1927): 0/10 -> [0, 0.2775]
+    lo, hi = cp.wilson_interval(5, 10)
+    assert abs(lo - 0.2366) < 1e-3 and abs(hi - 0.7634) < 1e-3
+
+
+def test_counterexample_loads_and_reproduces(serial200, capsys):
+    """The exported smallest counterexample is a model file `check` loads, and it is refuted there too."""
+    spec, out, summary = serial200
+    cx = summary["counterexamples"]["phi_nilpotent"]
+    path = out / cx["file"]
+    res = _check_json(capsys, path, ["phi_nilpotent"])
+    assert res[0]["verdict"] == "refuted"
+    assert str(cx["seed"]) in path.read_text()
