@@ -26,8 +26,10 @@ MAX_DARE_SOLVES = 2
 @pytest.mark.parametrize("name", model_names())
 def test_run_checks_solves_the_dare_at_most_twice(name):
     ev, results, solves = evaluated(name)
-    print(f"{name}: {solves} DARE solves for {len(results)} checks (limit {MAX_DARE_SOLVES})")
-    assert solves <= MAX_DARE_SOLVES
+    # + the integral servo of issue 13 (checks.beyond): one DARE of another problem, the augmented plant
+    limit = MAX_DARE_SOLVES + (1 if ("integral_servo",) in ev._memo else 0)
+    print(f"{name}: {solves} DARE solves for {len(results)} checks (limit {limit})")
+    assert solves <= limit
     assert ev.counts.get("regulator", 0) <= 1 and ev.counts.get("tracker", 0) <= 1
 
 

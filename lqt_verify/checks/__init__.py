@@ -45,6 +45,7 @@ def _load() -> None:
     from . import theorems  # noqa: F401
     from . import solvers_qp  # noqa: F401
     from . import solvers_casadi  # noqa: F401
+    from . import beyond  # noqa: F401  (issue 13: beyond the paper, after the paper's claims)
 
 
 def check_ids() -> list[str]:

@@ -1,0 +1,409 @@
+"""Beyond the paper (issue 13): what an engineer must know before flying this tracker.
+
+Claims with verdicts (kind ``beyond``: our reading, not the paper's sentence):
+
+* ``thm2_under_mismatch`` — Theorem 2's "zero steady-state tracking error" read with a true plant
+  (A′, B′) ≠ (A, B): e∞ = (F′M − I) r (:func:`lqt_verify.robustness.mismatch_error`), per perturbation family.
+* ``lq_margins`` — whether the continuous-time LQR guarantees (gain margin [½, ∞), phase margin ≥ 60° per input
+  channel) hold for this discrete-time LQ loop, L(z) = K_x(zI − A)⁻¹B.
+
+Analyses (kind ``analysis``, verdict ``analysis``: measured numbers, no claim):
+
+* ``mismatch_steady_state`` — the e∞ formula against simulation (``simulate(..., plant=true_plant)``) and the
+  robust-stability boundary of each family;
+* ``integral_servo_comparison`` — (15) against the LQ servo with integral action and the Nx/Nu feedforward,
+  under mismatch and under constant input/output disturbances (formula and simulation).
+
+Perturbation families (:func:`perturbation_families`): a catalogue variant with named physical parameters
+(:data:`lqt_verify.models.catalogue.PHYSICAL_PARAMETERS`) is perturbed parameter by parameter; any other model
+by a relative change of A or of B (A′ = (1 + δ)A, B′ = (1 + δ)B).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .. import robustness as rb
+from .. import tolerances as tol
+from ..errors import NotStabilizableError, NotStabilizingError
+from ..references import constant
+from ..results import ANALYSIS, CONDITIONAL, CONFIRMED, ERROR, REFUTED
+from ..simulation import simulate
+from .preconditions import R_LE_M
+from .registry import check
+
+__all__ = ["Family", "perturbation_families", "mismatch_study", "DELTAS"]
+
+#: the relative parameter changes of the mismatch study
+DELTAS = (-0.10, -0.05, 0.05, 0.10)
+
+
+@dataclass(frozen=True)
+class Family:
+    """A one-parameter family of true plants around the model: ``matrices(δ)`` → discrete (A′, B′)."""
+
+    name: str
+    description: str
+    matrices: Callable[[float], tuple[np.ndarray, np.ndarray]]
+
+
+def perturbation_families(ev) -> list[Family]:
+    """The families of :mod:`this module <lqt_verify.checks.beyond>` for the model ``ev``.
+
+    A catalogue variant's physical parameters are used only when its factory rebuilds exactly the model being
+    checked (a model file that happens to share a catalogue name gets the relative families)."""
+    from scipy.signal import cont2discrete
+
+    from ..models.catalogue import PHYSICAL_PARAMETERS, physical_matrices
+
+    p = ev.problem
+    known = PHYSICAL_PARAMETERS.get(ev.name)
+
+    def zoh(Ac, Bc):
+        n, m = Bc.shape
+        Ad, Bd, *_ = cont2discrete((Ac, Bc, np.zeros((1, n)), np.zeros((1, m))), p.dt, method="zoh")
+        return Ad, Bd
+
+    if known is not None and p.dt:
+        A0, B0 = zoh(*physical_matrices(ev.name))
+        if np.allclose(A0, p.A, rtol=1e-12, atol=0) and np.allclose(B0, p.B, rtol=1e-12, atol=0):
+            fams = []
+            for name, nominal in known.items():
+                def mats(d, name=name, nominal=nominal):
+                    return zoh(*physical_matrices(ev.name, **{name: nominal * (1.0 + d)}))
+                fams.append(Family(name, f"physical parameter {name} = {nominal:g}·(1 + δ)", mats))
+            return fams
+    return [Family("A", "relative A′ = (1 + δ)A", lambda d: ((1.0 + d) * p.A, p.B)),
+            Family("B", "relative B′ = (1 + δ)B", lambda d: (p.A, (1.0 + d) * p.B))]
+
+
+def _reference(ev) -> tuple[np.ndarray, str]:
+    r = np.asarray(ev.r_const, dtype=float)
+    if np.linalg.norm(r) > 0:
+        return r, "r∞ of the model"
+    return np.ones(ev.problem.r), "r∞ = (1, …, 1) (the model's r∞ is 0, where every error vanishes)"
+
+
+def _servo(ev):
+    """The integral servo of the model, memoized (its DARE is solved once per model), or the reason it does not
+    exist."""
+    def build():
+        try:
+            return rb.integral_servo(ev.problem), None
+        except NotStabilizableError as exc:
+            return None, str(exc)
+    return ev.memo(("integral_servo",), build)
+
+
+def mismatch_study(ev) -> dict:
+    """Per family and δ in :data:`DELTAS`: ρ(A′ − B′K_x), e∞ of (15) (formula), of the integral servo and of
+    Nx/Nu, the equilibrium residual of the model's (x∞, u∞) on the true plant; and the robust-stability boundary
+    of each family (the smallest |δ| with ρ(A′ − B′K_x) ≥ 1, each direction). Memoized per model."""
+    return ev.memo(("mismatch_study",), lambda: _mismatch_study(ev))
+
+
+def _mismatch_study(ev) -> dict:
+    tr = ev.tracker
+    p = ev.problem
+    r, rwhy = _reference(ev)
+    x_nom, u_nom, _ = rb.mismatch_steady_state(tr, None, r)
+    servo, servo_why = _servo(ev)
+    try:
+        nxnu = rb.nx_nu(tr)
+    except NotStabilizableError:
+        nxnu = None
+    rows = []
+    for fam in perturbation_families(ev):
+        for d in DELTAS:
+            A1, B1 = fam.matrices(d)
+            plant = p.replace(A=A1, B=B1, name=f"{p.name} ({fam.name} {d:+.0%})")
+            row = {"family": fam.name, "delta": d, "plant": plant, "rho": rb.spectral_radius(A1 - B1 @ tr.Kx)}
+            scale = np.linalg.norm(A1, 1) * np.linalg.norm(x_nom, 1) + np.linalg.norm(B1, 1) * np.linalg.norm(u_nom, 1)
+            row["equilibrium_residual"] = float(np.linalg.norm((A1 - np.eye(p.n)) @ x_nom + B1 @ u_nom, 1)
+                                                / (scale or 1.0))
+            if row["rho"] < 1.0:
+                e = rb.mismatch_error(tr, plant, r)
+                Fp = p.Cr @ np.linalg.solve(np.eye(p.n) - (A1 - B1 @ tr.Kx), B1)
+                row["e15"] = e
+                row["e15_tol"] = tol.STEADY_STATE_RTOL * (1.0 + np.linalg.norm(Fp, 2) * np.linalg.norm(tr.M, 2))
+                if nxnu is not None:
+                    x = np.linalg.solve(np.eye(p.n) - (A1 - B1 @ tr.Kx), B1 @ nxnu.gain @ r)
+                    row["e_nxnu"] = p.Cr @ x - r
+            if servo is not None:
+                try:
+                    row["e_servo"] = rb.servo_steady_state(servo, plant, r)[1]
+                except NotStabilizingError:
+                    row["e_servo"] = None
+            rows.append(row)
+    return {"r": r, "r_why": rwhy, "rows": rows, "servo": servo, "servo_why": servo_why,
+            "nxnu": nxnu, "x_nom": x_nom, "u_nom": u_nom}
+
+
+def stability_boundaries(ev) -> dict:
+    """{family: (δ−, δ+)}: the largest relative decrease / increase of each family's parameter keeping
+    ρ(A′ − B′K_x) < 1 (:func:`lqt_verify.robustness.stability_boundary`; inf: stable up to −99.9 % / +1000 %)."""
+    def compute():
+        Kx = ev.tracker.Kx
+        out = {}
+        for fam in perturbation_families(ev):
+            def radius(d, fam=fam):
+                A1, B1 = fam.matrices(d)
+                return rb.spectral_radius(A1 - B1 @ Kx)
+            out[fam.name] = (rb.stability_boundary(radius, direction=-1.0), rb.stability_boundary(radius))
+        return out
+    return ev.memo(("stability_boundaries",), compute)
+
+
+def _rel(e, r) -> float:
+    return float(np.linalg.norm(e) / np.linalg.norm(r))
+
+
+# ============================================================================ thm2 under mismatch
+@check("thm2_under_mismatch", kind="beyond", needs="tracker", applies=(R_LE_M,),
+       claim="Theorem 2 read under plant mismatch: law (15)/(17), designed on (A, B), keeps a zero steady-state "
+             "tracking error for constant references on a true plant (A′, B′) ≠ (A, B) with A′ − B′Kx stable "
+             "(the paper: \"feedforward control in [5] is very sensitive to model mismatches\"; its own "
+             "feedforward has no integral action)",
+       equations="(16), (22): e∞ = (F′M − I) r, F′ = C_r(I − A′ + B′K_x)⁻¹B′")
+def thm2_under_mismatch(ev, res, tracker):
+    st = mismatch_study(ev)
+    r = st["r"]
+    zero, moved, unstable = [], [], []
+    for fam in dict.fromkeys(row["family"] for row in st["rows"]):
+        rows = [row for row in st["rows"] if row["family"] == fam and "e15" in row]
+        for row in st["rows"]:
+            if row["family"] == fam:
+                res.measure(f"[{fam} {row['delta']:+.0%}] ρ(A′ − B′K_x)", row["rho"], relation="info")
+        if not rows:
+            unstable.append(fam)
+            continue
+        worst = max(rows, key=lambda row: _rel(row["e15"], r))
+        eq = max(row["equilibrium_residual"] for row in rows)
+        res.measure(f"[{fam}] max over δ = ±5 %, ±10 % of ‖e∞‖/‖r‖ (law (15))", _rel(worst["e15"], r),
+                    worst["e15_tol"], "<=", note=f"worst at δ = {worst['delta']:+.0%}")
+        res.measure(f"[{fam}] equilibrium residual ‖(A′ − I)x∞ + B′u∞‖ of the model's (x∞, u∞) (relative)", eq,
+                    relation="info")
+        (zero if _rel(worst["e15"], r) <= worst["e15_tol"] else moved).append((fam, _rel(worst["e15"], r), eq))
+    res.details["tables"] = [{
+        "title": f"steady-state error of (15) under mismatch ({st['r_why']})",
+        "columns": ["family", "δ", "ρ(A′ − B′Kx)", "‖e∞‖/‖r‖ (15)", "equilibrium residual"],
+        "rows": [[row["family"], f"{row['delta']:+.0%}", row["rho"],
+                  _rel(row["e15"], r) if "e15" in row else "unstable", row["equilibrium_residual"]]
+                 for row in st["rows"]]}]
+    if not zero and not moved:
+        res.verdict = "not-applicable"
+        res.reason = f"every perturbation of ±5 %, ±10 % destabilizes A′ − B′K_x ({', '.join(unstable)})"
+        return res
+    structure = ("the decisive structure is whether the perturbed parameter moves the plant's equilibrium set: when the "
+                 "model's steady state (x∞, u∞) for r stays an equilibrium of the true plant ((A′ − I)x∞ + B′u∞ = 0: "
+                 "the parameter scales only terms that vanish at rest — inertias, time constants, an integrator in "
+                 "the input path, u∞ = 0), the stable true loop settles at the same x∞ and the error is zero; "
+                 "otherwise F′M ≠ I and the law, which has no integral action, leaves e∞ = (F′M − I) r ≠ 0")
+    if not moved:
+        res.verdict = CONFIRMED
+        res.reason = (f"zero error under every measured family ({', '.join(f for f, *_ in zero)}): " + structure)
+        return res
+    res.verdict = CONDITIONAL
+    held = (f"zero error holds for {', '.join(f for f, *_ in zero)} but fails for " if zero else
+            "zero error fails for every family measured here: ")
+    res.reason = (held + ", ".join(f"{f} (‖e∞‖/‖r‖ up to {e:.3g}, equilibrium residual {q:.2g})" for f, e, q in moved)
+                  + "; " + structure)
+    return res
+
+
+# ============================================================================ mismatch steady state (analysis)
+@check("mismatch_steady_state", kind="analysis", needs="tracker", applies=(R_LE_M,),
+       claim="analysis: the steady-state error e∞ = (F′M − I) r of law (15) on a perturbed plant, formula against "
+             "simulation, and the robust-stability boundary of each perturbation family",
+       equations="(16), (22) with (A′, B′)")
+def mismatch_steady_state(ev, res, tracker):
+    st = mismatch_study(ev)
+    r = st["r"]
+    p = ev.problem
+    table = []
+    for row in st["rows"]:
+        if "e15" not in row or abs(row["delta"]) != 0.10:
+            continue
+        rho = row["rho"]
+        K = int(min(max(ev.horizon, np.ceil(np.log(1e-13) / np.log(max(rho, 1e-300)))), 20000)) if rho > 0 else ev.horizon
+        tj = simulate(p, tracker, constant(K + 1, r), ev.x0, plant=row["plant"])
+        e_sim = tj.e[-1]
+        diff = float(np.linalg.norm(e_sim - row["e15"]) / np.linalg.norm(r))
+        res.measure(f"[{row['family']} {row['delta']:+.0%}] ‖e_K(simulated) − e∞(formula)‖/‖r‖ (K = {K})", diff,
+                    relation="info")
+        table.append([row["family"], f"{row['delta']:+.0%}", rho, _rel(row["e15"], r), _rel(e_sim, r), diff])
+    brows = []
+    for fam, (down, up) in stability_boundaries(ev).items():
+        res.measure(f"[{fam}] robust-stability boundary δ− (largest decrease keeping ρ(A′ − B′K_x) < 1)", down,
+                    relation="info")
+        res.measure(f"[{fam}] robust-stability boundary δ+ (largest increase; inf = stable up to +1000 %)", up,
+                    relation="info")
+        brows.append([fam, -down, up])
+    res.details["tables"] = [
+        {"title": "e∞ of (15) at ±10 %: formula against simulate(..., plant=true plant)",
+         "columns": ["family", "δ", "ρ(A′ − B′Kx)", "‖e∞‖/‖r‖ formula", "‖e_K‖/‖r‖ simulated", "difference"],
+         "rows": table},
+        {"title": "robust-stability boundary: ρ(A′ − B′Kx) < 1 for δ in (δ−, δ+) (scan, then bisection; "
+                  "±inf: stable up to −99.9 % / +1000 %)",
+         "columns": ["family", "δ− (decrease)", "δ+ (increase)"], "rows": brows}]
+    res.verdict = ANALYSIS
+    res.reason = "measured: " + "; ".join(f"{f} stable for δ in ({d:+.3g}, {u:+.3g})" for f, d, u in brows)
+    return res
+
+
+# ============================================================================ integral servo comparison (analysis)
+def _disturbances(ev, r):
+    x, u, _ = rb.mismatch_steady_state(ev.tracker, None, r)
+    su = float(np.max(np.abs(u))) or 1.0
+    d_in = 0.1 * su * np.ones(ev.problem.m)
+    d_out = 0.05 * float(np.max(np.abs(r))) * np.ones(ev.problem.r)
+    return d_in, d_out
+
+
+@check("integral_servo_comparison", kind="analysis", needs="tracker", applies=(R_LE_M,),
+       claim="analysis: law (15) against an LQ servo with integral action (python-control dlqr(..., integral_action=), "
+             "MATLAB lqi convention, forward Euler) and the Franklin–Powell–Workman Nx/Nu feedforward, under plant "
+             "mismatch and constant input/output disturbances",
+       equations="(15), (16), (22); servo z_{k+1} = z_k + T(C_r x_k − r_k)")
+def integral_servo_comparison(ev, res, tracker):
+    st = mismatch_study(ev)
+    r = st["r"]
+    p = ev.problem
+    servo, nxnu = st["servo"], st["nxnu"]
+    rows = []
+    for row in st["rows"]:
+        e15 = _rel(row["e15"], r) if "e15" in row else "unstable"
+        es = ("n/a" if servo is None else "unstable" if row.get("e_servo") is None else _rel(row["e_servo"], r))
+        en = (_rel(row["e_nxnu"], r) if "e_nxnu" in row else "n/a")
+        rows.append([row["family"], f"{row['delta']:+.0%}", e15, en, es])
+        if isinstance(es, float):
+            res.measure(f"[{row['family']} {row['delta']:+.0%}] servo ‖e∞‖/‖r‖", es, relation="info")
+    tables = [{"title": "steady-state ‖e∞‖/‖r‖ under mismatch: (15) | Nx/Nu | integral servo",
+               "columns": ["family", "δ", "(15)", "Nx/Nu", "integral servo"], "rows": rows}]
+    # disturbances: formula and simulation
+    d_in, d_out = _disturbances(ev, r)
+    drows = []
+    for label, kw in (("input d = 0.1·‖u∞‖∞·1", {"d_in": d_in}), ("output d_y = 0.05·‖r‖∞·1", {"d_out": d_out})):
+        _, _, e_f = rb.mismatch_steady_state(tracker, None, r, **kw)
+        rho = float(rb.spectral_radius(tracker.phi))
+        K = int(min(max(ev.horizon, np.ceil(np.log(1e-13) / np.log(max(rho, 1e-300)))), 20000)) if rho > 0 else ev.horizon
+        ref = constant(K + 1, r)
+        _, _, e_s = rb.simulate_disturbed(tracker, None, ref, ev.x0, **kw)
+        res.measure(f"[{label}] (15) ‖e∞‖/‖r‖ formula", _rel(e_f, r), relation="info")
+        res.measure(f"[{label}] (15) ‖e_K‖/‖r‖ simulated", _rel(e_s[-1], r), relation="info")
+        if servo is not None:
+            try:
+                _, es_f = rb.servo_steady_state(servo, None, r, **kw)
+                rho_s = rb.spectral_radius(servo.closed_loop()[0])
+                Ks = int(min(max(K, np.ceil(np.log(1e-13) / np.log(max(rho_s, 1e-300)))), 20000))
+                _, _, es_s = rb.simulate_servo(servo, None, constant(Ks + 1, r), ev.x0, **kw)
+                sv = [_rel(es_f, r), _rel(es_s[-1], r)]
+            except NotStabilizingError:
+                sv = ["unstable", "unstable"]
+        else:
+            sv = ["n/a", "n/a"]
+        drows.append([label, _rel(e_f, r), _rel(e_s[-1], r), *sv])
+    tables.append({"title": "constant disturbances (nominal plant): ‖e∞‖/‖r‖ by formula and by simulation",
+                   "columns": ["disturbance", "(15) formula", "(15) simulated", "servo formula", "servo simulated"],
+                   "rows": drows})
+    # transients on the nominal plant: (15) vs Nx/Nu vs servo, step to r from x0
+    if nxnu is not None or servo is not None:
+        K = ev.horizon
+        ref = constant(K + 1, r)
+        tj = ev.simulate(ref, law="preview")
+        series = {"(15)": np.linalg.norm(tj.e, axis=1).tolist()}
+        energies = [["(15)", float(np.sum(tj.e ** 2))]]
+        if nxnu is not None:
+            x = np.empty((K + 1, p.n))
+            x[0] = ev.x0
+            for k in range(K):
+                x[k + 1] = p.A @ x[k] + p.B @ (-tracker.Kx @ x[k] + nxnu.gain @ r)
+            e = x @ p.Cr.T - r
+            series["Nx/Nu"] = np.linalg.norm(e, axis=1).tolist()
+            energies.append(["Nx/Nu", float(np.sum(e ** 2))])
+        if servo is not None:
+            try:
+                _, _, e = rb.simulate_servo(servo, None, ref, ev.x0)
+                series["integral servo"] = np.linalg.norm(e, axis=1).tolist()
+                energies.append(["integral servo", float(np.sum(e ** 2))])
+            except NotStabilizingError:
+                pass
+        for name, val in energies:
+            res.measure(f"Σ‖e_k‖² of the step response, {name} (nominal plant)", val, relation="info")
+        tables.append({"title": "transient on the nominal plant: Σ‖e_k‖² of the step response",
+                       "columns": ["controller", "Σ‖e_k‖²"], "rows": energies})
+        t = (np.arange(K + 1) * (p.dt or 1.0)).tolist()
+        res.details["plots"] = [{"title": "step response on the nominal plant: ‖e_k‖", "kind": "semilogy", "x": t,
+                                 "series": {k: [max(v, 1e-16) for v in s] for k, s in series.items()},
+                                 "xlabel": "t [s]" if p.dt else "k", "ylabel": "‖e_k‖"}]
+    res.details["tables"] = tables
+    res.verdict = ANALYSIS
+    res.reason = ("measured; the integral servo " + ("does not exist: " + st["servo_why"] if servo is None else
+                  "has zero steady-state error wherever its loop stays stable, law (15) and Nx/Nu keep (F′M − I) r "
+                  "under mismatch and F d + d_y under disturbances"))
+    return res
+
+
+# ============================================================================ LQ margins
+@check("lq_margins", kind="beyond", needs="partial",
+       claim="the continuous-time LQR guarantees — gain margin [½, ∞) and phase margin ≥ 60° in each input channel "
+             "— hold for this discrete-time LQ loop broken at the plant input (discrete-time LQR does not "
+             "guarantee them; the claim is ours)",
+       equations="(9): L(z) = K_x(zI − A)⁻¹B; (I + L)ᴴ(R + BᵀPB)(I + L) = R + GᴴQG")
+def lq_margins(ev, res, partial):
+    p = ev.problem
+    mg = ev.memo(("lq_margins",), lambda: rb.margins(p, partial.Kx, partial.P))
+    if not mg.identity_residual <= 1e3 * tol.DARE_RESIDUAL_RTOL:
+        res.verdict = ERROR
+        res.reason = f"return-difference identity residual {mg.identity_residual:.3g}: the DARE solution is not accurate"
+        return res
+    labels = list(p.input_labels) if getattr(p, "input_labels", None) else [f"u{i + 1}" for i in range(p.m)]
+    rows = []
+    shorts = {}
+    for i in range(p.m):
+        lo, hi, pm = mg.gm_low[i], mg.gm_high[i], mg.pm_deg[i]
+        short = {}
+        short[res.measure(f"[{labels[i]}] downward gain margin k_min (CT LQR: ≤ ½)", lo, 0.5, "<=").name] = \
+            f"{labels[i]} k_min = {lo:.3g} > ½"
+        short[res.measure(f"[{labels[i]}] 1 / upward gain margin k_max (CT LQR: 0, i.e. k_max = ∞)",
+                          0.0 if not np.isfinite(hi) else 1.0 / hi, 0.0, "<=").name] = f"{labels[i]} k_max = {hi:.3g}"
+        pm_val = pm if np.isfinite(pm) else 180.0  # no gain crossover: |L| < 1 everywhere, no phase limit
+        short[res.measure(f"[{labels[i]}] phase margin [deg] (CT LQR: ≥ 60)", pm_val, 60.0, ">=",
+                          note="python-control stability_margins; 180 when |L_i| never reaches 1").name] = \
+            f"{labels[i]} PM = {pm_val:.3g}°"
+        shorts.update(short)
+        res.measure(f"[{labels[i]}] python-control gain margin", mg.ctrl_gm[i], relation="info",
+                    note="stability_margins misses a phase crossover exactly at the Nyquist frequency z = −1")
+        rows.append([labels[i], lo, hi, mg.ctrl_gm[i], pm_val])
+    a = mg.disk_alpha
+    res.measure("disk margin α = min_ω σ_min(I + L(e^{jωT}))", a, relation="info")
+    res.measure("α on the dense grid (1024 frequencies)", mg.disk_alpha_grid, relation="info")
+    res.measure("analytic lower bound √(λmin(R)/λmax(R + BᵀPB))", mg.alpha_bound, relation="info")
+    res.measure("return-difference identity residual (relative, on the grid)", mg.identity_residual, relation="info")
+    if a < 1:
+        res.measure("simultaneous gain interval from α: 1/(1 + α)", 1 / (1 + a), relation="info")
+        res.measure("simultaneous gain interval from α: 1/(1 − α)", 1 / (1 - a), relation="info")
+    res.measure("simultaneous phase margin from α: 2 arcsin(α/2) [deg]", np.degrees(2 * np.arcsin(min(a, 2.0) / 2)),
+                relation="info")
+    res.details["tables"] = [{"title": "loop-at-a-time margins (other loops closed)",
+                              "columns": ["input", "k_min", "k_max", "python-control GM", "PM [deg]"], "rows": rows}]
+    T = p.dt or 1.0
+    res.details["plots"] = [{"title": "σ_min(I + L(e^{jωT})) (disk margin α = its minimum; CT LQR: ≥ 1)",
+                             "kind": "semilogy", "x": mg.omega.tolist(),
+                             "series": {"σ_min(I + L)": mg.sigma_min.tolist(),
+                                        "analytic bound": [mg.alpha_bound] * len(mg.omega),
+                                        "1 (CT LQR)": [1.0] * len(mg.omega)},
+                             "xlabel": "ω [rad/s]" if p.dt else "ω [rad/sample]", "ylabel": "σ_min"}]
+    failed = res.failed()
+    if not failed:
+        res.verdict = CONFIRMED
+        res.reason = "every input channel keeps gain margin [½, ∞) and phase margin ≥ 60°"
+    else:
+        res.verdict = REFUTED
+        res.reason = ("the continuous-time LQR margins do not carry over (discrete-time LQR does not guarantee "
+                      "them): " + ", ".join(shorts.get(m.name, m.name) for m in failed)
+                      + f"; disk margin α = {a:.3g} (CT LQR: ≥ 1)")
+    return res
