@@ -316,3 +316,15 @@ def test_notebook_html_is_escaped():
     t = design(get_variant("double-integrator").problem)
     html = t._repr_html_()
     assert "KS (14)" in html and "case square" in html and "<script" not in html
+
+
+def test_proof_scripts_exit_2_on_bad_input(tmp_path):
+    """issue 14: like the CLI, a proof script given a bad --model exits 2 with a one-line message."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n')
+    script = Path(__file__).resolve().parent.parent / "proofs" / "thm1_stability.py"
+    for model in ("no-such-model", str(bad)):
+        proc = subprocess.run([sys.executable, str(script), "--model", model], capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.startswith("error: --model") and len(proc.stderr.strip().splitlines()) == 1

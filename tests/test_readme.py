@@ -15,9 +15,12 @@ def _blocks(lang: str) -> list[str]:
 def test_python_snippet_runs(capsys):
     (code,) = _blocks("python")
     exec(compile(code, str(README), "exec"), {})  # noqa: S102 - our own README
-    out = capsys.readouterr().out.split()
+    text = capsys.readouterr().out
+    out = text.split()
     dare_residual, rho = float(out[0]), float(out[1])
     assert dare_residual < 1e-9 and 0 < rho < 1
+    # lqt_verify.check with the model-file defaults: the README's problem satisfies Theorems 1 and 2
+    assert "{'thm1_stability': 'confirmed', 'thm2_zero_error': 'confirmed'}" in text
 
 
 def test_toml_model_loads_and_its_theorems_hold(tmp_path):

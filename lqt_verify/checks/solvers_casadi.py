@@ -126,7 +126,9 @@ def recursion_verdict(n_solutions: int, per, pairs, failed_txt: str = "", *,
                         f"cost {worst_pair.dj:.2e} (tolerance {worst_pair.tolerance:.0e})")
         if all(c.agrees for c in per):
             verdict = CONFIRMED
-            reason = (f"all {n_solutions} solvers that succeeded agree with (7); worst {worst.solver}: max|Δu| / max|u| "
+            who = f"the only solver that succeeded ({worst.solver}) agrees" if n_solutions == 1 else \
+                f"all {n_solutions} solvers that succeeded agree"
+            reason = (f"{who} with (7); worst {worst.solver}: max|Δu| / max|u| "
                       f"= {worst.du:.2e}, cost {worst.dj:.2e} (tolerance {worst.tolerance:.0e})")
         elif n_solutions < 2:
             verdict = ERROR

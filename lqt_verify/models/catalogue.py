@@ -521,7 +521,8 @@ def dc_motor(*, J: float = 0.01, b: float = 0.1, Km: float = 0.01, Ra: float = 1
     K = settling_horizon(p)
     est = estimator_from_poles(p, np.array([0.5, 0.6]))
     return Variant(
-        name="dc-motor", description="DC motor speed control (CTMS tutorial model), tracks the shaft speed (r = m = 1).",
+        name="dc-motor", description=("CTMS tutorial DC motor (J = 0.01, b = 0.1, K = 0.01): speed control, tracks the shaft "
+                                      "speed (r = m = 1); not examples/dc_motor.toml (an angle servo)"),
         source=_CTMS, problem=p, x0=np.zeros(2), r_const=np.array([1.0]), horizon=K,
         references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.5], period=2.0, hold=2.0, start=0.1)),
         estimator=est, tags=("square", "textbook", "estimator"),

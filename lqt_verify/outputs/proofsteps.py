@@ -9,10 +9,11 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
+from typing import NoReturn
 
 import numpy as np
 
-__all__ = ["ProofPrinter", "model_argument_parser", "load_variant_arg", "fmt"]
+__all__ = ["ProofPrinter", "model_argument_parser", "load_variant_arg", "bad_input", "fmt", "EXIT_USAGE"]
 
 
 def fmt(value) -> str:
@@ -75,17 +76,31 @@ def model_argument_parser(description: str, *, default_model: str = "quadrotor")
     return ap
 
 
+#: exit code of a proof script for bad input (as the ``lqt-verify`` CLI)
+EXIT_USAGE = 2
+
+
+def bad_input(message: str) -> "NoReturn":
+    """Print a one-line ``error: …`` on stderr and exit with :data:`EXIT_USAGE` (2), like the CLI."""
+    print(f"error: {' '.join(str(message).split())}", file=sys.stderr)
+    raise SystemExit(EXIT_USAGE)
+
+
 def load_variant_arg(name: str):
-    """A built-in variant by name, or a model file path."""
+    """A built-in variant by name, or a model file path; bad input exits 2 with a one-line message."""
     from pathlib import Path
 
+    from ..errors import InputError
     from ..models import get_variant, variant_names
 
-    if name in variant_names():
-        return get_variant(name)
-    if Path(name).exists():
-        from ..models.modelfile import load_model
+    try:
+        if name in variant_names():
+            return get_variant(name)
+        if Path(name).exists():
+            from ..models.modelfile import load_model
 
-        return load_model(name)
-    raise SystemExit(f"error: --model {name!r} is neither a built-in variant ({', '.join(variant_names())}) "
-                     "nor an existing model file")
+            return load_model(name)
+    except InputError as exc:  # a broken model file: the same exit code as `lqt-verify check --model`
+        bad_input(f"--model {name!r}: {exc}")
+    bad_input(f"--model {name!r} is neither a built-in variant ({', '.join(variant_names())}) "
+              "nor an existing model file")
