@@ -30,7 +30,8 @@ SPEC layout::
     Q2 = [1e-1, 1e3]
     R = [1e-3, 1e1]
     q1_zero = 0.25
-    reference = ["step", "ramp_then_hold", "sinusoid"]   # one reference per system, drawn uniformly
+    reference = ["standard"]       # "standard" (default): the model-file default set (step, ramp, ramp_then_hold,
+                                   # sinusoid, constant); or kinds among which one reference per system is drawn
     seed = 7                       # optional: this population's own seed
 
     [[population]]                 # perturbations of a catalogue variant or a model file
@@ -89,10 +90,10 @@ __all__ = ["SpecError", "CampaignSpec", "SystemSpec", "load_spec", "parse_spec",
 CASES = ("square", "over", "under")
 OPEN_LOOP_KINDS = ("stable", "unstable", "marginal", "lightly_damped", "sampled")
 FAMILIES = ("random", "perturbation", "models")
-REFERENCE_CHOICES = ("step", "ramp", "ramp_then_hold", "sinusoid", "constant")
-#: check modules whose checks call a QP / NLP solver (costly: about 0.1–0.3 s each per system); the others
-#: are certificate and closed-form checks (milliseconds)
-COSTLY_MODULES = ("lqt_verify.checks.solvers_qp", "lqt_verify.checks.solvers_casadi")
+REFERENCE_CHOICES = ("standard", "step", "ramp", "ramp_then_hold", "sinusoid", "constant")
+#: check modules whose checks call a QP / NLP solver or design other controllers (costly: about 0.1–0.3 s each
+#: per system); the others are certificate and closed-form checks (milliseconds)
+COSTLY_MODULES = ("lqt_verify.checks.solvers_qp", "lqt_verify.checks.solvers_casadi", "lqt_verify.checks.beyond")
 #: longest simulation horizon of a random system (the settling horizon of its closed loop, clipped)
 RANDOM_HORIZON_CAP = 1000
 #: seconds a chunk may run before its remaining systems are recorded as timed out (default)
@@ -221,7 +222,7 @@ def _parse_population(i: int, pop: Any, base: Path) -> dict:
         if not isinstance(q1z, (int, float)) or isinstance(q1z, bool) or not 0 <= q1z <= 1:
             raise _err(f"{where}q1_zero", "a probability in [0, 1]", q1z)
         out["q1_zero"] = float(q1z)
-        out["reference"] = _choices(pop, "reference", where, REFERENCE_CHOICES, ["step", "ramp_then_hold", "sinusoid"])
+        out["reference"] = _choices(pop, "reference", where, REFERENCE_CHOICES, ["standard"])
         out["dt"] = float(_range(pop, "dt", where, [0.1, 0.1], positive=True)[0])
     elif family == "perturbation":
         known |= {"variant", "model", "params", "relative"}
@@ -534,8 +535,9 @@ def random_model(rng: np.random.Generator, pop: Mapping, *, name: str) -> tuple[
     model = {"name": name, "description": f"random campaign system ({case}, {kind}, n={n}, m={m}, r={r})",
              "source": "lqt_verify campaign random population", "dt": dt, "continuous": continuous,
              "A": A.tolist(), "B": B.tolist(), "Cr": Cr.tolist(), "Q1": sym(Q1).tolist(), "Q2": sym(Q2).tolist(),
-             "R": sym(R).tolist(), "x0": x0.tolist(), "r_const": amp.tolist(),
-             "reference": _reference_table(ref_kind, amp)}
+             "R": sym(R).tolist(), "x0": x0.tolist(), "r_const": amp.tolist()}
+    if ref_kind != "standard":  # "standard": no [reference], the model-file default (the catalogue's set)
+        model["reference"] = _reference_table(ref_kind, amp)
     labels = {"case": case, "kind": kind, "n": n, "m": m, "r": r, "reference": ref_kind}
     return model, labels
 
@@ -583,14 +585,15 @@ def _horizon(model: dict) -> int:
 
 
 def _model_of_variant(v, *, name: str) -> dict:
-    """A model dictionary for a (perturbed) catalogue variant; its reference is a step to r∞ (the model-file
-    layout holds one parametrized reference, not the catalogue's arrays)."""
+    """A model dictionary for a (perturbed) catalogue variant; without ``[reference]`` (the model file's default
+    references: the catalogue's standard set scaled to the model — not the variant's own arrays)."""
     p = v.problem
     d = {"name": name, "description": f"perturbation of {v.name}", "source": v.source, "dt": p.dt or 1.0,
          "A": p.A.tolist(), "B": p.B.tolist(), "Cr": p.Cr.tolist(), "Q1": p.Q1.tolist(), "Q2": p.Q2.tolist(),
          "R": p.R.tolist(), "x0": np.asarray(v.x0).tolist(), "r_const": np.asarray(v.r_const).tolist(),
-         "horizon": int(v.horizon), "reference": {"kind": "step", "value": np.asarray(v.r_const).tolist(), "start": 10},
-         "notes": "exported by a campaign; the catalogue variant's references are replaced by one step to r_const"}
+         "horizon": int(v.horizon),
+         "notes": "exported by a campaign; the catalogue variant's references are replaced by the model-file default "
+                  "set (standard references scaled to the model)"}
     if p.C is not None:
         d["C"] = p.C.tolist()
     return d
@@ -912,7 +915,11 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
             p.unlink()
     (store / "spec.json").write_text(json.dumps(spec.data, indent=1), encoding="utf-8")
     done = finished_chunks(store)
-    todo = [c for c in range(spec.n_chunks) if c not in done]
+    # chunks in the order of their first system's index within its population, so that an interrupted
+    # campaign has covered every population about equally
+    idx = system_index(spec)
+    todo = sorted((c for c in range(spec.n_chunks) if c not in done),
+                  key=lambda c: (idx[c * spec.chunk_size][1], idx[c * spec.chunk_size][0]))
     if max_chunks is not None:
         todo = todo[:max_chunks]
     prog = _Progress(progress, spec.n_chunks, spec.n_systems, len(done))
