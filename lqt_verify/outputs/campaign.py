@@ -736,11 +736,25 @@ def single_blas_thread():
             put(old)
 
 
+#: check id -> a substring of the name of its key measurement (the first numeric one otherwise)
+KEY_MEASUREMENTS = {
+    "closed_loop_stable": "spectral radius",
+    "rank_F": "σ_min(F)",
+    "literal_cost_8": "row-space residual",
+    "preview_optimality_gap": "J_(15)/J_opt",
+    "extrapolation_energy": "Σ‖u − u∞‖² (17)/(15)",
+    "ramp_error": "asymptotic lag",
+    "phi_nilpotent": "|λ_max(φ)|",
+}
+
+
 def _key_measurement(res) -> float | None:
-    for m in res.measurements:
-        if isinstance(m.value, (int, float)) and not isinstance(m.value, bool):
+    want = KEY_MEASUREMENTS.get(res.id)
+    numeric = [m for m in res.measurements if isinstance(m.value, (int, float)) and not isinstance(m.value, bool)]
+    for m in numeric:
+        if want is not None and want in m.name:
             return float(m.value)
-    return None
+    return float(numeric[0].value) if numeric else None
 
 
 def _measurements_json(res) -> str:
@@ -1146,7 +1160,7 @@ td,th{{border:1px solid #ccc;padding:3px 6px;vertical-align:top}}th{{background:
 <p>{summary.get('systems', 0)} systems stored of {summary.get('expected_systems', 0)}; spec hash {e(summary.get('spec_hash', ''))};
 {thr}mean {summary.get('seconds_per_system', float('nan')):.3f} s per system. Systems that could not be built: {errs}.</p>
 <p>Refutation rate = refuted / (confirmed + refuted + conditional) among the systems where the claim applied; 95 % Wilson
-interval. Key measurement: the first measured value of the check (10 / 50 / 90 % quantiles; histogram over all systems,
+interval. Key measurement: {e(", ".join(f"{k}: {v}" for k, v in KEY_MEASUREMENTS.items()))}; else the first measured value (10 / 50 / 90 % quantiles; histogram over all systems,
 log scale when positive over more than two decades). Kinds: notation findings are paper-level (the same on every model).</p>
 <h2>Rates per claim and class</h2>
 <table><tr><th>check</th><th>class</th><th>verdicts</th><th>refutation rate</th><th>95 % Wilson</th><th>key q10 / q50 / q90</th><th>histogram</th></tr>
