@@ -422,10 +422,18 @@ def margins(problem: TrackingProblem, Kx, P, *, n_grid: int = 1024) -> LoopMargi
         _, Lw = _freq_response(A, B, Kx, np.array([np.exp(1j * w * T)]))
         return float(np.linalg.svd(I + Lw[0], compute_uv=False)[-1])
 
-    a, b = omega[max(j - 1, 0)], omega[min(j + 1, n_grid - 1)]
-    opt = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 1e-12 / T}) if b > a else None
-    alpha = min(float(smin[j]), float(opt.fun) if opt is not None else np.inf)
-    w_star = float(opt.x) if (opt is not None and opt.fun < smin[j]) else float(omega[j])
+    # refine between the neighbouring grid points (the first/last interval reaches ω = 0 / the Nyquist frequency)
+    a = omega[j - 1] if j > 0 else 0.0
+    b = omega[j + 1] if j < n_grid - 1 else np.pi / T
+    cands = [(float(smin[j]), float(omega[j]))]
+    opt = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 1e-12 / T})
+    cands.append((float(opt.fun), float(opt.x)))
+    for w_end in ((0.0,) if j == 0 else ()) + ((np.pi / T,) if j == n_grid - 1 else ()):
+        try:
+            cands.append((f(w_end), w_end))
+        except np.linalg.LinAlgError:  # an open-loop pole exactly at z = ±1
+            pass
+    alpha, w_star = min(cands)
     W = R + B.T @ P @ B
     ev_R = np.linalg.eigvalsh(0.5 * (R + R.T))
     ev_W = np.linalg.eigvalsh(0.5 * (W + W.T))

@@ -1,0 +1,328 @@
+"""Issue 13, beyond the paper: plant mismatch, the integral servo, disturbances and the LQ margins.
+
+Every expectation comes from an independent computation — a simulation of the perturbed plant
+(``simulate(..., plant=)`` or a step-by-step loop), python-control's ``stability_margins`` and frequency
+response, closed-loop eigenvalues on a gain grid — never from a number our code printed before.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+
+from lqt_verify import robustness as rb
+from lqt_verify import simulate
+from lqt_verify.checks.beyond import DELTAS, perturbation_families
+from lqt_verify.errors import NotStabilizableError, NumericalError
+from lqt_verify.evaluation import Evaluation
+from lqt_verify.models.catalogue import PHYSICAL_PARAMETERS, physical_plant
+from lqt_verify.references import constant
+from lqt_verify.results import ANALYSIS, CONDITIONAL, CONFIRMED, NOT_APPLICABLE, REFUTED, VERDICTS
+
+from _results import model_names, results, variant
+
+MODELS = model_names()
+
+
+def _ev(name):
+    return Evaluation(variant(name))
+
+
+def _tracker(name):
+    try:
+        return _ev(name).tracker
+    except NumericalError:
+        return None
+
+
+def _r(v):
+    r = np.asarray(v.r_const, dtype=float)
+    return r if np.linalg.norm(r) > 0 else np.ones(v.problem.r)
+
+
+def _settle(rho, floor=200):
+    return int(min(max(floor, np.ceil(np.log(1e-14) / np.log(max(rho, 1e-300)))), 30000))
+
+
+# ------------------------------------------------------------------ the catalogue's physical parameters
+def test_factories_take_physical_parameters_with_unchanged_defaults():
+    from lqt_verify.models import catalogue, get_variant
+
+    for name, params in PHYSICAL_PARAMETERS.items():
+        v = get_variant(name)
+        p = physical_plant(name, like=v.problem)
+        assert np.array_equal(p.A, v.problem.A) and np.array_equal(p.B, v.problem.B)
+    # a perturbed factory call changes the plant the way the physics says: B of the thrust scales with 1/mass
+    v2 = catalogue.quadrotor(mass=0.468 * 2)
+    v1 = get_variant("quadrotor")
+    iw, thrust = 3, 3
+    assert v2.problem.B[iw, thrust] == pytest.approx(v1.problem.B[iw, thrust] / 2, rel=2e-2)
+    with pytest.raises(ValueError, match="mass"):
+        physical_plant("quadrotor", like=v1.problem, mass=-1.0)
+    with pytest.raises(ValueError, match="expected some of"):
+        physical_plant("quadrotor", like=v1.problem, wingspan=1.0)
+
+
+# ------------------------------------------------------------------ e∞ under mismatch: formula vs simulation
+@pytest.mark.parametrize("name", MODELS)
+def test_mismatch_error_formula_matches_simulation(name):
+    """e∞ = (F′M − I) r against the last sample of simulate(..., plant=true plant), every family, δ = ±10 %."""
+    tr = _tracker(name)
+    v = variant(name)
+    if tr is None or v.problem.r > v.problem.m:
+        pytest.skip("no tracker / r > m")
+    ev = _ev(name)
+    r = _r(v)
+    p = v.problem
+    checked = 0
+    for fam in perturbation_families(ev):
+        for d in (-0.10, 0.10):
+            A1, B1 = fam.matrices(d)
+            plant = p.replace(A=A1, B=B1)
+            rho = rb.spectral_radius(A1 - B1 @ tr.Kx)
+            if rho >= 0.999:
+                continue
+            K = _settle(rho)
+            tj = simulate(p, tr, constant(K + 1, r), v.x0, plant=plant)
+            e = rb.mismatch_error(tr, plant, r)
+            assert np.linalg.norm(tj.e[-1] - e) <= 1e-7 * (np.linalg.norm(r) + np.linalg.norm(e)), (fam.name, d)
+            checked += 1
+    assert checked
+
+
+def test_mismatch_of_the_thrust_path_is_an_error_and_of_the_inertia_is_not():
+    """Hand analysis of the quadrotor: the inertias only scale Q̇ = δ/I (zero at rest), the mass and the drag set
+    the equilibrium θ∞ = −(Ax/(m g)) u∞: a 10 % mass error leaves an error, a 10 % inertia error none."""
+    v = variant("quadrotor")
+    tr = _tracker("quadrotor")
+    r = _r(v)
+    for par, zero in (("Iyy", True), ("mass", False), ("drag", False)):
+        plant = physical_plant("quadrotor", like=v.problem, **{par: PHYSICAL_PARAMETERS["quadrotor"][par] * 1.1})
+        tj = simulate(v.problem, tr, constant(3001, r), v.x0, plant=plant)
+        err = np.linalg.norm(tj.e[-1]) / np.linalg.norm(r)
+        assert (err < 1e-9) == zero, (par, err)
+
+
+# ------------------------------------------------------------------ the integral servo: zero error under mismatch
+@pytest.mark.parametrize("name", ["quadrotor", "quadruple-tank", "dc-motor", "cartpole", "darex-13",
+                                  "quadruple-tank-overactuated"])
+def test_integral_servo_has_zero_error_under_random_stabilizing_mismatch(name):
+    v = variant(name)
+    p = v.problem
+    servo = rb.integral_servo(p)
+    tr = _tracker(name)
+    r = _r(v)
+    rng = np.random.default_rng(13)
+    kept, law_errors = 0, []
+    for _ in range(12):
+        eps = 0.02  # entrywise relative: A′ = A ∘ (1 + ε N), B′ = B ∘ (1 + ε N)
+        A1 = p.A * (1 + eps * rng.standard_normal(p.A.shape))
+        B1 = p.B * (1 + eps * rng.standard_normal(p.B.shape))
+        plant = p.replace(A=A1, B=B1)
+        Acl, _ = servo.closed_loop(plant)
+        rho = rb.spectral_radius(Acl)
+        if rho >= 0.999:
+            continue
+        K = _settle(rho)
+        _, _, e = rb.simulate_servo(servo, plant, constant(K + 1, r), v.x0)
+        assert np.linalg.norm(e[-1]) <= 1e-7 * np.linalg.norm(r)
+        if rb.spectral_radius(A1 - B1 @ tr.Kx) < 1:
+            law_errors.append(np.linalg.norm(rb.mismatch_error(tr, plant, r)) / np.linalg.norm(r))
+        kept += 1
+    assert kept >= 3
+    # the same draws leave law (15) with an error: the test could have failed for the servo too
+    assert law_errors and max(law_errors) > 1e-6
+
+
+def test_servo_gain_is_python_control_dlqr_on_the_augmented_plant():
+    """The lqi convention: z_{k+1} = z_k + T(C_r x_k − r_k); the gain solves the augmented DARE."""
+    import scipy.linalg as sla
+
+    p = variant("dc-motor").problem
+    s = rb.integral_servo(p)
+    Aa = np.block([[p.A, np.zeros((p.n, p.r))], [p.dt * p.Cr, np.eye(p.r)]])
+    Ba = np.vstack([p.B, np.zeros((p.r, p.m))])
+    Qa = sla.block_diag(p.Q, p.Q2)
+    X = sla.solve_discrete_are(Aa, Ba, Qa, p.R)
+    K = np.linalg.solve(p.R + Ba.T @ X @ Ba, Ba.T @ X @ Aa)
+    assert np.allclose(np.hstack([s.Kx, s.Ki]), K, rtol=1e-8, atol=1e-10)
+
+
+def test_servo_does_not_exist_with_an_invariant_zero_at_one():
+    with pytest.raises(NotStabilizableError, match="z = 1"):
+        rb.integral_servo(variant("washout-zero-at-1").problem)
+
+
+# ------------------------------------------------------------------ disturbances
+@pytest.mark.parametrize("name", ["quadrotor", "quadruple-tank", "dc-motor"])
+def test_disturbance_errors_formula_and_simulation(name):
+    v = variant(name)
+    tr = _tracker(name)
+    p = v.problem
+    r = _r(v)
+    d_in = 0.1 * np.ones(p.m)
+    d_out = 0.05 * np.ones(p.r)
+    K = _settle(rb.spectral_radius(tr.phi))
+    for kw in ({"d_in": d_in}, {"d_out": d_out}):
+        _, _, e_f = rb.mismatch_steady_state(tr, None, r, **kw)
+        _, _, e_s = rb.simulate_disturbed(tr, None, constant(K + 1, r), v.x0, **kw)
+        assert np.allclose(e_s[-1], e_f, rtol=1e-7, atol=1e-9 * np.linalg.norm(r))
+        # independent: F d + d_y
+        expect = (tr.F @ kw.get("d_in", np.zeros(p.m))) + kw.get("d_out", np.zeros(p.r))
+        assert np.allclose(e_f, expect, rtol=1e-8, atol=1e-12)
+        servo = rb.integral_servo(p)
+        Ks = _settle(rb.spectral_radius(servo.closed_loop()[0]))
+        _, _, es = rb.simulate_servo(servo, None, constant(Ks + 1, r), v.x0, **kw)
+        assert np.linalg.norm(es[-1]) <= 1e-7 * np.linalg.norm(r)
+    # without disturbance the loop equals simulate()
+    _, u, e = rb.simulate_disturbed(tr, None, constant(K + 1, r), v.x0)
+    tj = simulate(p, tr, constant(K + 1, r), v.x0)
+    assert np.allclose(e, tj.e, atol=1e-10 * (1 + np.abs(tj.e).max()))
+
+
+def test_nx_nu_has_the_steady_state_of_15_and_another_transient():
+    v = variant("quadruple-tank")
+    tr = _tracker("quadruple-tank")
+    nn = rb.nx_nu(tr)
+    assert np.allclose(nn.gain, tr.M, rtol=1e-9, atol=1e-12)  # square case: N_u + K_x N_x = F⁻¹ = M
+    p = v.problem
+    r = _r(v)
+    K = 40
+    step = np.vstack([np.zeros((5, p.r)), np.tile(r, (K - 4, 1))])
+    tj = simulate(p, tr, step, v.x0)
+    xs = np.empty((K + 1, p.n))
+    xs[0] = v.x0
+    for k in range(K):
+        xs[k + 1] = p.A @ xs[k] + p.B @ (-tr.Kx @ xs[k] + nn.gain @ step[k])
+    assert np.abs(xs - tj.x).max() > 1e-6  # (15) anticipates the step by its preview; Nx/Nu does not
+
+
+# ------------------------------------------------------------------ margins against python-control
+@pytest.mark.parametrize("name", ["quadrotor", "quadruple-tank", "cartpole", "dc-motor", "darex-13", "double-integrator"])
+def test_margins_against_python_control(name):
+    v = variant(name)
+    p = v.problem
+    ev = _ev(name)
+    reg = ev.regulator
+    mg = rb.margins(p, reg.Kx, reg.P)
+    A, B, Kx = p.A, p.B, reg.Kx
+    for i in range(p.m):
+        o = [j for j in range(p.m) if j != i]
+        Ai = A - B[:, o] @ Kx[o] if o else A
+        Li = control.ss(Ai, B[:, [i]], Kx[[i]], np.zeros((1, 1)), p.dt)
+        with np.errstate(all="ignore"):
+            gms, pms, *_ = control.stability_margins(Li, returnall=True)
+        gms = np.atleast_1d(gms)
+        below = [g for g in gms if 0 < g < 1]
+        above = [g for g in gms if g > 1]
+        if below and max(below) > 1e-6:
+            assert mg.gm_low[i] == pytest.approx(max(below), rel=1e-6)
+        elif below:  # a crossover near ω = 0 of an integrating loop: both margins are 0 to round-off
+            assert mg.gm_low[i] < 1e-6
+        # python-control misses a crossover at the Nyquist frequency; −1/L(−1) is the other candidate
+        Lm1 = float((Kx[[i]] @ np.linalg.solve(-np.eye(p.n) - Ai, B[:, [i]]))[0, 0])
+        cands = above + ([-1 / Lm1] if Lm1 < 0 and -1 / Lm1 > 1 else [])
+        if cands:
+            assert mg.gm_high[i] == pytest.approx(min(cands), rel=1e-6)
+        else:
+            assert not np.isfinite(mg.gm_high[i])
+        # the interval is where the closed loop is stable (eigenvalues, independent of the frequency response)
+        for k, stable in ((mg.gm_low[i] * 1.01 + 1e-9, True), (min(mg.gm_high[i], 1e6) * 0.99, True),
+                          (mg.gm_high[i] * 1.01, False)):
+            if not np.isfinite(k):
+                continue
+            D = np.ones(p.m)
+            D[i] = k
+            rho = rb.spectral_radius(A - B @ (D[:, None] * Kx))
+            assert (rho < 1) == stable, (i, k, rho)
+        pms = np.atleast_1d(pms)
+        if pms.size:
+            assert mg.pm_deg[i] == pytest.approx(float(np.min(np.abs(pms))), rel=1e-6)
+    # disk margin: a 20000-point grid of python-control's frequency response never goes below α, and α is
+    # reached within grid resolution; α respects the analytic return-difference bound
+    L = control.ss(A, B, Kx, np.zeros((p.m, p.m)), p.dt)
+    w = (np.arange(20000) + 0.5) * np.pi / 20000 / p.dt
+    resp = np.asarray(control.frequency_response(L, w).complex).reshape(p.m, p.m, -1)
+    smin = np.linalg.svd(np.eye(p.m)[None] + np.moveaxis(resp, -1, 0), compute_uv=False)[:, -1]
+    assert mg.disk_alpha <= smin.min() * (1 + 1e-9)
+    assert mg.disk_alpha >= smin.min() * (1 - 1e-3)
+    assert mg.disk_alpha >= mg.alpha_bound * (1 - 1e-9)
+    assert mg.identity_residual < 1e-9
+
+
+# ------------------------------------------------------------------ verdicts predicted independently
+def _predict_thm2_under_mismatch(name):
+    v = variant(name)
+    tr = _tracker(name)
+    if tr is None or v.problem.r > v.problem.m:
+        return NOT_APPLICABLE
+    ev = _ev(name)
+    r = _r(v)
+    p = v.problem
+    verdict_zero = []
+    for fam in perturbation_families(ev):
+        errs = []
+        for d in DELTAS:
+            A1, B1 = fam.matrices(d)
+            rho = rb.spectral_radius(A1 - B1 @ tr.Kx)
+            if rho >= 0.999:
+                continue
+            K = _settle(rho)
+            tj = simulate(p, tr, constant(K + 1, r), v.x0, plant=p.replace(A=A1, B=B1))
+            errs.append(np.linalg.norm(tj.e[-1]) / np.linalg.norm(r))
+        if errs:
+            verdict_zero.append(max(errs) < 1e-7)
+    if not verdict_zero:
+        return NOT_APPLICABLE
+    return CONFIRMED if all(verdict_zero) else CONDITIONAL
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_thm2_under_mismatch_verdict(name):
+    assert results(name)["thm2_under_mismatch"].verdict == _predict_thm2_under_mismatch(name)
+
+
+def _predict_lq_margins(name):
+    v = variant(name)
+    p = v.problem
+    try:
+        reg = _ev(name).regulator
+    except NumericalError:
+        return None
+    A, B, Kx = p.A, p.B, reg.Kx
+    for i in range(p.m):
+        def rho(k):
+            D = np.ones(p.m)
+            D[i] = k
+            return rb.spectral_radius(A - B @ (D[:, None] * Kx))
+        if any(rho(k) >= 1 for k in np.linspace(0.5, 1.0, 51)):
+            return REFUTED
+        if any(rho(k) >= 1 for k in np.geomspace(1.0, 1e6, 400)):
+            return REFUTED
+        o = [j for j in range(p.m) if j != i]
+        Ai = A - B[:, o] @ Kx[o] if o else A
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            _, pm, *_ = control.stability_margins(control.ss(Ai, B[:, [i]], Kx[[i]], np.zeros((1, 1)), p.dt))
+        if np.isfinite(pm) and pm < 60:
+            return REFUTED
+    return CONFIRMED
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_lq_margins_verdict(name):
+    expect = _predict_lq_margins(name)
+    res = results(name)["lq_margins"]
+    assert res.verdict == expect, res.reason
+
+
+@pytest.mark.parametrize("check_id", ["mismatch_steady_state", "integral_servo_comparison"])
+@pytest.mark.parametrize("name", MODELS)
+def test_analyses_have_no_verdict_and_no_graded_measurement(name, check_id):
+    res = results(name)[check_id]
+    assert ANALYSIS in VERDICTS and res.kind == "analysis"
+    assert res.verdict in (ANALYSIS, NOT_APPLICABLE)
+    assert all(m.passed is None for m in res.measurements)
