@@ -71,6 +71,26 @@ def test_distributed_equals_serial(serial200, client, tmp_path):
     assert sum(summary["checks"]["rank_F"].values()) + sum(summary["errors"].values()) == 200
 
 
+def test_cli_on_an_existing_scheduler(serial200, client, tmp_path, capsys):
+    """`campaign SPEC --scheduler ADDRESS` runs on an existing cluster and writes every output, the counterexamples
+    with their reports."""
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(f"seed = 5\nchunk_size = 10\n[checks]\nonly = {json.dumps(CHEAP)}\n"
+                         "[[population]]\nfamily = \"random\"\ncount = 30\n")
+    rc = main(["campaign", str(spec_file), "--scheduler", client.scheduler.address, "--out", str(tmp_path / "o")])
+    assert rc == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["systems"] == 30
+    cx = summary["counterexamples"]["phi_nilpotent"]
+    assert (tmp_path / "o" / cx["file"]).is_file() and (tmp_path / "o" / cx["report"]).is_file()
+    html = (tmp_path / "o" / "campaign.html").read_text()
+    assert cx["report"] in html and "<svg" in html
+    # the same first 30 systems as the serial 200-system run (seeds depend on (seed, population, index) only)
+    a = _verdicts(cp.read_store(cp.store_dir(tmp_path / "o", cp.load_spec(spec_file))))
+    b = _verdicts(cp.read_store(cp.store_dir(serial200[1], serial200[0])))
+    assert a.equals(b.iloc[:30].reset_index(drop=True))
+
+
 def test_resume_after_interruption(tmp_path):
     spec = _spec(30, chunk_size=5, seed=11)
     cp.run_campaign(spec, tmp_path / "full", workers=0, progress=None)

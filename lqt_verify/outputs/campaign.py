@@ -896,7 +896,7 @@ class _Progress:
 
 def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, progress=sys.stderr, max_chunks: int | None = None,
-                 client=None) -> dict:
+                 client=None, reports: bool = False) -> dict:
     """Run a campaign and write its outputs into ``out_dir`` (store, summary.json, campaign.html,
     counterexamples/).
 
@@ -913,6 +913,8 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
         Stop after this many new chunks (an interrupted run, for tests).
     client : distributed.Client, optional
         Use this client (its cluster is not closed here).
+    reports : bool
+        Also write each counterexample's HTML report (all checks on that model; the CLI does).
 
     Returns
     -------
@@ -951,7 +953,8 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
                                            client=client, prog=prog)
     prog.close()
     seconds = time.perf_counter() - t0
-    summary = write_outputs(spec, out, engine_seconds=seconds, new_systems=systems, failed_chunks=failed)
+    summary = write_outputs(spec, out, engine_seconds=seconds, new_systems=systems, failed_chunks=failed,
+                            reports=reports)
     return summary
 
 
@@ -1084,9 +1087,25 @@ def _export_counterexamples(spec: CampaignSpec, df, out: Path) -> dict:
     return found
 
 
+def _counterexample_reports(cxs: dict, out: Path, *, only=None) -> None:
+    from .runner import ModelSpec, generate_reports
+
+    files = sorted({c["file"] for c in cxs.values() if c.get("file") and not Path(c["file"]).is_absolute()})
+    if not files:
+        return
+    specs = [ModelSpec("model", str(out / f)) for f in files]
+    summaries = generate_reports(specs, out / "counterexamples", jobs=1, only=only, command="lqt-verify campaign")
+    by_file = {f: s for f, s in zip(files, summaries)}
+    for c in cxs.values():
+        s = by_file.get(c.get("file"))
+        if s is not None and s.html:
+            c["report"] = f"counterexamples/{s.html}"
+
+
 def write_outputs(spec: CampaignSpec, out_dir, *, engine_seconds: float | None = None, new_systems: int = 0,
-                  failed_chunks: Mapping[int, str] | None = None) -> dict:
-    """Read the store of ``spec`` and write summary.json, campaign.html and counterexamples/ into ``out_dir``."""
+                  failed_chunks: Mapping[int, str] | None = None, reports: bool = False) -> dict:
+    """Read the store of ``spec`` and write summary.json, campaign.html and counterexamples/ into ``out_dir``
+    (``reports``: also each counterexample's HTML report, linked from campaign.html)."""
     from .report import atomic_write_text
 
     out = Path(out_dir)
@@ -1103,6 +1122,8 @@ def write_outputs(spec: CampaignSpec, out_dir, *, engine_seconds: float | None =
         summary["run"] = {"seconds": engine_seconds, "new_systems": new_systems,
                           "systems_per_second": new_systems / engine_seconds if engine_seconds > 0 else None}
     summary["counterexamples"] = _export_counterexamples(spec, df, out) if len(df) else {}
+    if reports:
+        _counterexample_reports(summary["counterexamples"], out, only=spec.data["checks"]["only"])
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, default=str))
     atomic_write_text(out / "campaign.html", render_html(summary, df))
     return summary
@@ -1148,6 +1169,8 @@ def render_html(summary: dict, df) -> str:
     cx = []
     for cid, c in summary.get("counterexamples", {}).items():
         link = f'<a href="{e(c["file"])}">{e(c["file"])}</a>' if c.get("file") else e(c.get("export_error", ""))
+        if c.get("report"):
+            link += f' (<a href="{e(c["report"])}">report</a>)'
         cx.append(f"<tr><td>{e(cid)}</td><td>{link}</td><td>{c['seed']}</td><td>n={c['n']}, m={c['m']}, r={c['r']}"
                   f"</td><td>{c['refuted_in']}</td><td>{e(str(c.get('reason', '')))}</td></tr>")
     errs = ", ".join(f"{e(k)}: {v}" for k, v in summary.get("errors", {}).items()) or "none"

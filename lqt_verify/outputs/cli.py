@@ -372,7 +372,8 @@ def _cmd_campaign(args, out) -> int:
         raise _UsageError(f"lqt-verify campaign: --workers: expected N >= 0, found {args.workers}")
     checks = _validate_only(args.checks)
     spec = models_spec(args.models, checks=checks) if args.models else load_spec(args.spec, checks=checks)
-    summary = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume)
+    summary = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                           reports=True)
     rows = [[cid, ", ".join(f"{k} {v}" for k, v in sorted(c.items()))] for cid, c in summary["checks"].items()]
     print(_table(rows, ["check", "verdicts"]), file=out)
     run = summary.get("run", {})
