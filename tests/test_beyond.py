@@ -326,3 +326,22 @@ def test_analyses_have_no_verdict_and_no_graded_measurement(name, check_id):
     assert ANALYSIS in VERDICTS and res.kind == "analysis"
     assert res.verdict in (ANALYSIS, NOT_APPLICABLE)
     assert all(m.passed is None for m in res.measurements)
+
+
+# ------------------------------------------------------------------ the standalone scripts
+@pytest.mark.parametrize("script,model,expect", [("thm2_under_mismatch.py", "dc-motor", "CONDITIONAL"),
+                                                 ("thm2_under_mismatch.py", "cartpole", "CONFIRMED"),
+                                                 ("lq_margins.py", "dc-motor", "REFUTED")])
+def test_proof_scripts(script, model, expect, capsys, monkeypatch):
+    import runpy
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "proofs" / script
+    monkeypatch.setattr(sys, "argv", [script, "--model", model])
+    with pytest.raises(SystemExit) as exc:
+        runpy.run_path(str(path), run_name="__main__")
+    out = capsys.readouterr().out
+    assert f"Verdict: {expect}\n" in out, out
+    assert exc.value.code == (1 if expect == "REFUTED" else 0)
+    assert results(model)["thm2_under_mismatch" if script.startswith("thm2") else "lq_margins"].verdict == expect.lower()
