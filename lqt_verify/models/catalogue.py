@@ -134,6 +134,9 @@ _QUAD_STATES = ("Z", "u", "v", "w", "P", "Q", "R", "phi", "theta", "psi")
 _QUAD_INPUTS = ("d_pitch", "d_roll", "d_yaw", "d_thrust")
 _QUAD_OUTPUTS = ("u", "v", "Z", "psi")
 _QUAD_MEAS = ("f_x", "f_y", "f_z", "h", "P", "Q", "R", "psi")
+#: units of the quadrotor's states, inputs (torques, thrust deviation) and tracked outputs (report axes)
+_QUAD_UNITS = dict(state_units=("m", "m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s", "rad", "rad", "rad"),
+                   input_units=("N·m", "N·m", "N·m", "N"), output_units=("m/s", "m/s", "m", "rad"))
 _QUAD_DT = 0.05
 _QUAD_K = 400  # 20 s, the length of the paper's run (Figs. 1–2)
 
@@ -241,7 +244,7 @@ def quadrotor(**params) -> Variant:
         source=_LUUKKONEN + "; weights, sample time, states/inputs/outputs of Bauer, Kulcsár, Bokor, Section VI",
         problem=p, x0=np.zeros(p.n), r_const=np.array([0.5, 0.0, -1.0, 0.2]), horizon=K,
         references=_freeze(_quadrotor_refs(K)), estimator=est,
-        tags=("square", "paper", "estimator"),
+        tags=("square", "paper", "estimator"), **_QUAD_UNITS,
         notes=_QUAD_NOTES_COMMON + " Estimator (24): deterministic, gain placed so that (I - L_o C) A has "
               "the real eigenvalues linspace(0.5, 0.6, 10); no noise (W = V = None).")
 
@@ -266,7 +269,7 @@ def quadrotor_kalman(**params) -> Variant:
         source=_LUUKKONEN + "; Bauer, Kulcsár, Bokor, Section VI (estimator: Theorem 3)",
         problem=p, x0=np.zeros(p.n), r_const=np.array([0.5, 0.0, -1.0, 0.2]), horizon=K,
         references=_freeze(_quadrotor_refs(K)), estimator=est,
-        tags=("square", "paper", "estimator", "stochastic"),
+        tags=("square", "paper", "estimator", "stochastic"), **_QUAD_UNITS,
         notes=_QUAD_NOTES_COMMON + " Estimator: steady-state Kalman filter (measurement-update form) for "
               "V = diag(sd_v^2), sd_v = (0.05, 0.05, 0.05 m/s^2 accelerometers; 0.02 m altimeter; 0.01, 0.01, "
               "0.01 rad/s gyros; 0.01 rad heading), and W = diag(sd_w^2), sd_w = 1e-3 per step on u, v, w "

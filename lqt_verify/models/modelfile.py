@@ -23,6 +23,7 @@ TOML layout (see ``examples/dc_motor.toml``)::
     horizon = 400                      # optional number of steps K (default: settling_horizon, below)
     r_const = [1.0]                    # optional constant reference r∞ (default: first reference's last sample)
     state_labels = ["angle", "speed"]  # optional, also input_labels, output_labels, tags, notes
+    state_units = ["rad", "rad/s"]     # optional, also input_units, output_units (report axes)
 
     [[reference]]                      # optional, repeatable; kind + parameters, a list: one value per output
     name = "step"                      # optional (default: the kind); unique among the references
@@ -107,6 +108,9 @@ MODEL_KEYS: dict[str, tuple[bool, str]] = {
     "state_labels": (False, "labels"),
     "input_labels": (False, "labels"),
     "output_labels": (False, "labels"),
+    "state_units": (False, "labels"),
+    "input_units": (False, "labels"),
+    "output_units": (False, "labels"),
     "tags": (False, "labels"),
     "reference": (False, "tables"),
     "estimator": (False, "table"),
@@ -170,6 +174,9 @@ R = [0.1]                            # required: input weight (m values)
 state_labels = ["position", "velocity"]
 input_labels = ["force"]
 output_labels = ["position"]
+state_units = ["m", "m/s"]           # optional units, shown on the report's axes ("" for none)
+input_units = ["N"]
+output_units = ["m"]
 
 # references: without any [[reference]] the suite uses its standard set (a unit step on every output, a ramp,
 # a ramp then hold, a sinusoid and a constant, scaled to the horizon). Each [[reference]] adds one:
@@ -616,11 +623,20 @@ def variant_from_dict(data: Mapping[str, Any], *, path="<model>") -> Variant:
     if "estimator" in vals:
         with problems.collect():
             estimator = _estimator(path, vals["estimator"], problem)
+    units = {}
+    for key, size, what in (("state_units", problem.n, "state"), ("input_units", problem.m, "input"),
+                            ("output_units", problem.r, "tracked output")):
+        if key in vals:
+            with problems.collect():
+                if len(vals[key]) != size:
+                    raise _err(path, key, f"expected {size} units (one per {what}; \"\" for none), found "
+                                          f"{len(vals[key])}")
+                units[key] = tuple(vals[key])
     problems.raise_if_any()
     tags = tuple(vals.get("tags", ())) + ("model-file", problem.case)
     return Variant(name=vals["name"], description=vals.get("description", ""), source=problem.source,
                    problem=problem, x0=x0, r_const=r_const, horizon=K, references=references,
-                   estimator=estimator, tags=tags, notes=notes)
+                   estimator=estimator, tags=tags, notes=notes, **units)
 
 
 def variant_from_problem(problem, *, x0=None, r_const=None, references=None, horizon: int | None = None,

@@ -44,6 +44,12 @@ class Variant:
     """e.g. 'square', 'over', 'under', 'unstable', 'nmp', 'degenerate', 'paper'"""
     notes: str = ""
     """longer explanation (assumptions, observability statement, …)"""
+    state_units: tuple[str, ...] = ()
+    """optional unit of each state (e.g. ``"m/s"``), shown on the report's axes; ``()`` or ``""``: none given"""
+    input_units: tuple[str, ...] = ()
+    """optional unit of each input"""
+    output_units: tuple[str, ...] = ()
+    """optional unit of each tracked output (the report's tracking figures label their axes with it)"""
 
 
 _REGISTRY: dict[str, Callable[[], Variant]] = {}

@@ -16,7 +16,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["pyplot", "figure_to_svg", "eigenvalue_plot", "tracking_plot", "generic_plot", "downsample", "MAX_POINTS"]
+__all__ = ["pyplot", "figure_to_svg", "eigenvalue_plot", "tracking_plot", "generic_plot", "downsample", "MAX_POINTS",
+           "FONT_TITLE", "FONT_LABEL", "FONT_LEGEND"]
 
 #: maximum number of points drawn per series
 MAX_POINTS = 300
@@ -78,80 +79,180 @@ def downsample(x, y, max_points: int = MAX_POINTS):
     return x[idx], y[idx]
 
 
+#: font sizes of every figure (tracking, eigenvalue and check figures): legends and labels ≥ 9 pt
+FONT_TITLE = 10
+FONT_LABEL = 9
+FONT_LEGEND = 9
+
+
+def _multiplicities(ev: np.ndarray) -> list[tuple[complex, int]]:
+    """Distinct eigenvalues (clustered at 1e-6 relative to max(1, |z|)) with their multiplicities."""
+    out: list[tuple[complex, int]] = []
+    for z in ev:
+        for i, (w, k) in enumerate(out):
+            if abs(z - w) <= 1e-6 * max(1.0, abs(w)):
+                out[i] = (w, k + 1)
+                break
+        else:
+            out.append((complex(z), 1))
+    return out
+
+
 def eigenvalue_plot(groups: Mapping[str, Sequence[complex]], *, title: str = "Eigenvalues") -> str:
     """Eigenvalues of several matrices in the complex plane with the unit circle.
 
     ``groups`` maps a legend label (e.g. ``"open loop A"``, ``"closed loop A − B Kx"``,
-    ``"estimator (I − L_o C) A"``) to its eigenvalues.
+    ``"estimator (I − L_o C) A"``) to its eigenvalues. Each group has its own marker and size (so that
+    nearby eigenvalues of different groups stay distinguishable), a repeated eigenvalue is annotated with its
+    multiplicity (``×7``), and the legend sits outside the axes.
     """
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(4.6, 4.2))
-    th = np.linspace(0, 2 * np.pi, 361)
+    fig, ax = plt.subplots(figsize=(6.6, 4.2))
+    th = np.linspace(0, 2 * np.pi, 181)
     ax.plot(np.cos(th), np.sin(th), color="0.6", lw=0.8, label="unit circle")
     markers = ["x", "o", "s", "^", "D"]
+    sizes = [48, 70, 30, 40, 30]
     lim = 1.05
     for i, ((label, ev), mk) in enumerate(zip(groups.items(), itertools.cycle(markers))):
         ev = np.asarray(ev, dtype=complex).reshape(-1)
         if ev.size == 0:
             continue
         lim = max(lim, 1.05 * float(np.max(np.abs(ev))))
+        size = sizes[i % len(sizes)]
         if mk == "x":
-            ax.scatter(ev.real, ev.imag, marker=mk, s=36, color=f"C{i}", label=label)
+            ax.scatter(ev.real, ev.imag, marker=mk, s=size, color=f"C{i}", label=label, zorder=3)
         else:
-            ax.scatter(ev.real, ev.imag, marker=mk, s=36, facecolors="none", edgecolors=f"C{i}", label=label)
+            ax.scatter(ev.real, ev.imag, marker=mk, s=size, facecolors="none", edgecolors=f"C{i}", label=label,
+                       zorder=3)
+        for z, k in _multiplicities(ev):
+            if k > 1:
+                ax.annotate(f"×{k}", (z.real, z.imag), xytext=(-14, 7 + 11 * i), textcoords="offset points",
+                            fontsize=FONT_LABEL, color=f"C{i}", zorder=4,
+                            bbox=dict(boxstyle="square,pad=0.05", fc="white", ec="none", alpha=0.8))
     ax.axhline(0, color="0.85", lw=0.6)
     ax.axvline(0, color="0.85", lw=0.6)
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")
-    ax.set_xlabel("Re z")
-    ax.set_ylabel("Im z")
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
-    fig.subplots_adjust(left=0.15, right=0.97, top=0.92, bottom=0.11)  # fixed margins: see tracking_plot
+    ax.set_xlabel("Re z", fontsize=FONT_LABEL)
+    ax.set_ylabel("Im z", fontsize=FONT_LABEL)
+    ax.set_title(title, fontsize=FONT_TITLE)
+    ax.legend(fontsize=FONT_LEGEND, loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0,
+              framealpha=0.8, title="×k: multiplicity", title_fontsize=FONT_LEGEND)
+    fig.subplots_adjust(left=0.13, right=0.60, top=0.92, bottom=0.11)  # fixed margins: see tracking_plot
     return figure_to_svg(fig)
 
 
+def _with_unit(label: str, units: Sequence[str], i: int) -> str:
+    unit = units[i] if i < len(units) and units[i] else ""
+    return f"{label} [{unit}]" if unit else label
+
+
+#: most panels drawn per column of a tracking figure (further outputs/inputs share the last panel)
+MAX_PANELS = 8
+
+
 def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labels: Sequence[str],
-                  input_labels: Sequence[str], time_label: str = "t") -> str:
-    """Three rows: tracked outputs against the reference, tracking errors, inputs.
+                  input_labels: Sequence[str], time_label: str = "t", output_units: Sequence[str] = (),
+                  input_units: Sequence[str] = (), window: tuple[float, float] | None = None,
+                  window_note: str = "") -> str:
+    """Tracked outputs (left column, one panel each, with the reference in the output's colour) and inputs
+    (right column, one panel each), each axis labelled with its name and unit.
 
     ``trajectories`` maps a law name (``"preview (15)"``, ``"extrapolation (17)"``) to a
-    :class:`~lqt_verify.simulation.Trajectory` simulated on the same reference.
+    :class:`~lqt_verify.simulation.Trajectory` simulated on the same reference; laws are told apart by line
+    style (solid, dashed), the reference is dotted. Samples where the reference was held (the preview law
+    (15) needs r_{K+1} at the last sample, taken as r_K) are shaded. ``window`` limits the time axis (e.g. to
+    the transient), ``window_note`` says so in the title.
     """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    from matplotlib.ticker import MaxNLocator
+
     plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(9.6, 6.6), sharex=True)
-    styles = ["-", "--", ":"]
     first = next(iter(trajectories.values()))
     t = np.asarray(first.t)
     ref = np.asarray(first.reference)
-    for i in range(ref.shape[1]):
-        xs, ys = downsample(t, ref[:, i])
-        axes[0].plot(xs, ys, color="k", lw=0.9, ls=":", label=f"r: {output_labels[i]}" if i < 4 else None)
+    r, m = ref.shape[1], np.asarray(first.u).shape[1]
+    nr, nm = min(r, MAX_PANELS), min(m, MAX_PANELS)
+    rows = max(nr, nm)
+    fig, axes = plt.subplots(rows, 2, figsize=(10.0, 1.0 + 1.45 * rows), sharex=True, squeeze=False)
+    styles = ["-", "--", ":"]
+    lo, hi = window if window is not None else (float(t[0]), float(t[-1]))
+    keep = (t >= lo) & (t <= hi)
+
+    def panel(col, i, n):
+        return axes[min(i, n - 1), col]
+
+    for i in range(r):
+        xs, ys = downsample(t[keep], ref[keep, i])
+        panel(0, i, nr).plot(xs, ys, color=f"C{i}", lw=2.0, ls=":", alpha=0.9)
+    held = 0
     for (law, tr), ls in zip(trajectories.items(), itertools.cycle(styles)):
         tt = np.asarray(tr.t)
+        k = (tt >= lo) & (tt <= hi)
+        held = max(held, int(getattr(tr, "held_samples", 0) or 0))
         for i in range(tr.y_r.shape[1]):
-            xs, ys = downsample(tt, tr.y_r[:, i])
-            axes[0].plot(xs, ys, ls=ls, color=f"C{i}", lw=1.1,
-                         label=f"{output_labels[i]} — {law}" if i < 4 else None)
-            xs, ys = downsample(tt, tr.e[:, i])
-            axes[1].plot(xs, ys, ls=ls, color=f"C{i}", lw=1.1,
-                         label=f"e {output_labels[i]} — {law}" if i < 4 else None)
+            xs, ys = downsample(tt[k], tr.y_r[k, i])
+            panel(0, i, nr).plot(xs, ys, ls=ls, color=f"C{i}", lw=1.1)
+        ku = k[:-1]
         for j in range(tr.u.shape[1]):
-            xs, ys = downsample(tt[:-1], tr.u[:, j])
-            axes[2].plot(xs, ys, ls=ls, color=f"C{j}", lw=1.1,
-                         label=f"{input_labels[j]} — {law}" if j < 4 else None)
-    axes[0].set_ylabel("tracked output")
-    axes[1].set_ylabel("error e = Cr x − r")
-    axes[2].set_ylabel("input u")
-    axes[2].set_xlabel(time_label)
-    axes[0].set_title(title, fontsize=10)
-    for ax in axes:
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, framealpha=0.7)
-    # fixed margins (room for the legends on the right) instead of tight_layout, which costs a second
-    # full text-layout pass per figure: measured, it was a third of the report's rendering time
-    fig.subplots_adjust(left=0.08, right=0.72, top=0.95, bottom=0.08, hspace=0.12)
+            xs, ys = downsample(tt[:-1][ku], tr.u[ku, j])
+            panel(1, j, nm).plot(xs, ys, ls=ls, color=f"C{j}", lw=1.1)
+    for i in range(nr):
+        names = [output_labels[q] for q in range(i, r if i == nr - 1 else i + 1)]
+        panel(0, i, nr).set_ylabel(_with_unit(", ".join(names), output_units, i), fontsize=FONT_LABEL)
+    for j in range(nm):
+        names = [input_labels[q] for q in range(j, m if j == nm - 1 else j + 1)]
+        panel(1, j, nm).set_ylabel(_with_unit(", ".join(names), input_units, j), fontsize=FONT_LABEL)
+    shaded = bool(held and t.size > held and t[-1 - held] <= hi)
+    if shaded:
+        t_held = float(t[-1 - held])
+        for ax in axes[:nr, 0]:
+            ax.axvspan(t_held, float(t[-1]), color="0.85", lw=0)
+    for col, n in ((0, nr), (1, nm)):  # a panel of round-off (e.g. 1e-15 about a zero reference) is drawn flat
+        spans, centres = [], []
+        for i in range(n):
+            ys = np.concatenate([np.asarray(ln.get_ydata(), dtype=float) for ln in axes[i, col].get_lines()]
+                                or [np.zeros(1)])
+            ys = ys[np.isfinite(ys)]
+            spans.append(float(np.ptp(ys)) if ys.size else 0.0)
+            centres.append(float(np.mean(ys)) if ys.size else 0.0)
+        big = max(spans, default=0.0)
+        for i in range(n):
+            if big > 0 and spans[i] < 1e-9 * big:  # ±1 unit about the (constant) value
+                axes[i, col].set_ylim(centres[i] - 1.0, centres[i] + 1.0)
+    for row in range(rows):
+        for col, n in ((0, nr), (1, nm)):
+            ax = axes[row, col]
+            if row >= n:
+                ax.set_visible(False)
+                continue
+            ax.grid(True, lw=0.3)
+            ax.tick_params(labelsize=FONT_LABEL - 1)
+            ax.set_xlim(lo, hi)
+            ax.yaxis.set_major_locator(MaxNLocator(nbins=3))  # few ticks: tick objects dominate the cost
+    axes[0, 0].xaxis.set_major_locator(MaxNLocator(nbins=6))
+    axes[nr - 1, 0].set_xlabel(time_label, fontsize=FONT_LABEL)
+    axes[nm - 1, 1].set_xlabel(time_label, fontsize=FONT_LABEL)
+    axes[nm - 1, 1].xaxis.set_tick_params(labelbottom=True)
+    axes[nr - 1, 0].xaxis.set_tick_params(labelbottom=True)
+    axes[0, 0].set_title("tracked outputs (dotted: reference)", fontsize=FONT_LABEL)
+    axes[0, 1].set_title("inputs", fontsize=FONT_LABEL)
+    handles = [Line2D([], [], color="0.3", ls=ls, lw=1.2, label=law)
+               for law, ls in zip(trajectories, itertools.cycle(styles))]
+    handles.append(Line2D([], [], color="0.3", ls=":", lw=2.0, label="reference r"))
+    if shaded:
+        handles.append(Patch(color="0.85", label=f"r held: (15) needs r_(K+1) = r_K ({held} sample)"))
+    fig.legend(handles=handles, loc="upper center", ncol=len(handles), fontsize=FONT_LEGEND, frameon=False,
+               bbox_to_anchor=(0.5, 1.0 - 0.02 / max(rows, 1)))
+    fig.suptitle(title + (f" — {window_note}" if window_note else ""), fontsize=FONT_TITLE,
+                 y=1.0 - 0.30 / (1.0 + 1.45 * rows))
+    # fixed margins instead of tight_layout, which costs a second full text-layout pass per figure:
+    # measured, it was a third of the report's rendering time
+    top = 1.0 - 0.75 / (1.0 + 1.45 * rows)
+    fig.subplots_adjust(left=0.09, right=0.98, top=top, bottom=0.45 / (1.0 + 1.45 * rows), hspace=0.12,
+                        wspace=0.28)
     return figure_to_svg(fig)
 
 
@@ -181,11 +282,14 @@ def generic_plot(spec: Mapping) -> str:
         ax.set_yscale("log")
     if kind == "loglog":
         ax.set_xscale("log")
-    ax.set_xlabel(str(spec.get("xlabel", "")))
-    ax.set_ylabel(str(spec.get("ylabel", "")))
-    ax.set_title(str(spec.get("title", "")), fontsize=10)
+    if kind == "line":
+        ax.ticklabel_format(axis="y", useOffset=False)  # never an offset ("+1.8452e3") that hides the values
+    ax.set_xlabel(str(spec.get("xlabel", "")) or "x", fontsize=FONT_LABEL)
+    ax.set_ylabel(str(spec.get("ylabel", "")) or "value", fontsize=FONT_LABEL)
+    ax.set_title(str(spec.get("title", "")), fontsize=FONT_TITLE)
+    ax.tick_params(labelsize=FONT_LABEL - 1)
     ax.grid(True, lw=0.3, which="both")
     if spec.get("series"):
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=FONT_LEGEND, loc="upper right", framealpha=0.8)
     fig.subplots_adjust(left=0.13, right=0.97, top=0.90, bottom=0.16)  # fixed margins: see tracking_plot
     return figure_to_svg(fig)

@@ -171,7 +171,10 @@ def variant_meta(variant) -> dict:
             "notes": variant.notes, "tags": list(variant.tags), "n": p.n, "m": p.m, "r": p.r, "p": p.p,
             "case": p.case, "dt": p.dt, "horizon": variant.horizon, "x0": to_jsonable(variant.x0),
             "r_const": to_jsonable(variant.r_const), "references": list(variant.references),
-            "estimator": None if variant.estimator is None else variant.estimator.kind}
+            "estimator": None if variant.estimator is None else variant.estimator.kind,
+            "state_units": list(getattr(variant, "state_units", ())),
+            "input_units": list(getattr(variant, "input_units", ())),
+            "output_units": list(getattr(variant, "output_units", ()))}
 
 
 _variant_meta = variant_meta  # the name used before it became public
@@ -289,6 +292,34 @@ def _eigen_section(variant, phi) -> dict:
             "rows": rows}
 
 
+#: a tracking figure shows only the transient when the error has settled (below this fraction of its peak)
+#: before this fraction of the run; the window then ends at 1.5 × the settling time (+ 10 samples)
+TRANSIENT_SETTLED = 0.02
+TRANSIENT_WINDOW_FRACTION = 0.4
+
+
+def _transient_window(trajs: dict, dt) -> tuple[tuple[float, float] | None, str]:
+    """The time window of a tracking figure: the transient when the error settles early, else everything."""
+    tr0 = next(iter(trajs.values()))
+    t = np.asarray(tr0.t)
+    K = t.size - 1
+    errs = []
+    for tr in trajs.values():
+        e = np.max(np.abs(np.asarray(tr.e, dtype=float)), axis=1)
+        held = int(getattr(tr, "held_samples", 0) or 0)
+        errs.append(e[: e.size - held] if held else e)  # the held end is not the transient
+    peak = max(float(np.max(e)) for e in errs)
+    if not np.isfinite(peak) or peak == 0:
+        return None, ""
+    settle = max(int(np.max(np.nonzero(e > TRANSIENT_SETTLED * peak)[0], initial=0)) for e in errs)
+    if settle > TRANSIENT_WINDOW_FRACTION * K:
+        return None, ""
+    end = min(K, int(1.5 * settle) + 10)
+    unit = " s" if dt else " samples"
+    return (float(t[0]), float(t[end])), (f"first {_fmt(float(t[end] - t[0]))}{unit} of {_fmt(float(t[-1] - t[0]))}"
+                                          f"{unit} (the transient; |e| < {TRANSIENT_SETTLED:.0%} of its peak after)")
+
+
 def _tracking_section(ev) -> list[dict]:
     """Laws (15) and (17) on every reference of the model, simulated through the evaluation (shared with
     the checks that simulated the same reference)."""
@@ -309,10 +340,12 @@ def _tracking_section(ev) -> list[dict]:
             trajs = {}
             for law, label in (("preview", "preview (15)"), ("extrapolation", "extrapolation (17)")):
                 trajs[label] = ev.simulate(ref, law=law)
+            window, note = _transient_window(trajs, p.dt)
             entry["plot"] = _plot_or_error(
                 tracking_plot, trajs, title=f"reference “{name}”: preview (solid) vs extrapolation (dashed)",
                 output_labels=p.output_labels, input_labels=p.input_labels,
-                time_label="t [s]" if p.dt else "k [samples]")
+                output_units=ev.variant.output_units, input_units=ev.variant.input_units,
+                time_label="t [s]" if p.dt else "k [samples]", window=window, window_note=note)
             for label, tr in trajs.items():
                 entry["norms"].append({"law": label,
                                        "u": list(two_norm_trapezoid(tr.u, dt)),
