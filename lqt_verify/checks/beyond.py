@@ -35,7 +35,7 @@ from ..simulation import simulate
 from .preconditions import R_LE_M
 from .registry import check
 
-__all__ = ["Family", "perturbation_families", "mismatch_study", "DELTAS"]
+__all__ = ["Family", "perturbation_families", "mismatch_study", "stability_boundaries", "DELTAS", "BEYOND_THE_PAPER"]
 
 #: the relative parameter changes of the mismatch study
 DELTAS = (-0.10, -0.05, 0.05, 0.10)
@@ -407,3 +407,7 @@ def lq_margins(ev, res, partial):
                       "them): " + ", ".join(shorts.get(m.name, m.name) for m in failed)
                       + f"; disk margin α = {a:.3g} (CT LQR: ≥ 1)")
     return res
+
+
+#: the checks of this module, in report order: the report renders them in its "Beyond the paper" section
+BEYOND_THE_PAPER = ("thm2_under_mismatch", "mismatch_steady_state", "integral_servo_comparison", "lq_margins")

@@ -425,8 +425,12 @@ def render_report(model, results: Sequence[CheckResult], *, command: str | None 
     command : str, optional
         The command line recorded in the provenance section (default: ``sys.argv``).
     """
+    from ..checks import check_ids
+    from ..checks.beyond import BEYOND_THE_PAPER  # after check_ids(): registration order = report order
     from ..evaluation import evaluation_of
+    from ..results import ANALYSIS
 
+    check_ids()
     ev = evaluation_of(model)
     variant = ev.variant
     p = variant.problem
@@ -443,9 +447,11 @@ def render_report(model, results: Sequence[CheckResult], *, command: str | None 
         "design": des,
         "eig": _eigen_section(variant, des["phi"]),
         "tracking": _tracking_section(ev),
-        "checks": _check_sections([r for r in results if not r.paper_level]),
+        "checks": _check_sections([r for r in results if not r.paper_level and r.id not in BEYOND_THE_PAPER]),
         "paper_level": _check_sections([r for r in results if r.paper_level]),
-        "counts": _counts(r.verdict for r in results if not r.paper_level),
+        # issue 13: "Beyond the paper" (robustness, margins, input limits, preview); analyses carry no verdict
+        "beyond": _check_sections([r for r in results if r.id in BEYOND_THE_PAPER and not r.paper_level]),
+        "counts": _counts(r.verdict for r in results if not r.paper_level and r.verdict != ANALYSIS),
         "prov": prov,
         "estimator": variant.estimator,
     }
