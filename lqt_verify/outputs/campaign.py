@@ -796,6 +796,9 @@ def run_chunk(spec_data: dict, chunk: int, *, base_dir: str = ".", timeout: floa
             except Exception as exc:  # noqa: BLE001 - recorded per system
                 row["error_class"] = type(exc).__name__
                 row["error"] = str(exc)[:REASON_CHARS]
+                if pop["family"] == "random":  # the drawn class of a rejected system (same draws as build_system)
+                    labels = random_model(np.random.default_rng(row["seed"]), pop, name="")[1]
+                    row.update({k2: labels[k2] for k2 in ("case", "n", "m", "r", "kind")})
                 row["seconds"] = time.perf_counter() - t0
                 rows.append(row)
                 continue
