@@ -279,13 +279,15 @@ def literal_cost_8(variant, res, t):
         "rows": [["row-space residual", cond.residual], ["tolerance", cond.tolerance],
                  ["ℓ(x∞, u∞)", cond.ell_inf], ["predicted slope", cond.predicted_slope],
                  ["predicted verdict", cond.predicted_verdict], ["numerical verdict", L.verdict]]}]
-    series = {"J_c(N) of the QP": L.Jc_qp.tolist()}
-    if math.isfinite(L.Jc_law):
-        series["J_c(law (15))"] = [L.Jc_law] * len(L.horizons)
+    if math.isfinite(L.Jc_law):  # the difference to J_c(law): the costs themselves differ in the 5th digit
+        series = {"J_c(N) of the QP − J_c(law (15))": (L.Jc_qp - L.Jc_law).tolist(),
+                  "zero: J_c(law (15))": [0.0] * len(L.horizons)}
+        title, ylabel = f"Literal cost (8) vs horizon, relative to J_c(law (15)) = {L.Jc_law:.6g}", "J_c(N) − J_c(law)"
     else:
-        series["Σ_{k<N} ℓ_k along law (15)"] = L.Jc_law_partial.tolist()
-    res.details["plots"] = [{"title": "Literal centralized cost (8) vs horizon", "kind": "line",
-                             "x": list(L.horizons), "series": series, "xlabel": "N", "ylabel": "J_c"}]
+        series = {"J_c(N) of the QP": L.Jc_qp.tolist(), "Σ_{k<N} ℓ_k along law (15)": L.Jc_law_partial.tolist()}
+        title, ylabel = "Literal centralized cost (8) vs horizon", "J_c"
+    res.details["plots"] = [{"title": title, "kind": "line",
+                             "x": list(L.horizons), "series": series, "xlabel": "N", "ylabel": ylabel}]
     res.details["condition"] = {"residual": cond.residual, "tolerance": cond.tolerance, "ell_inf": cond.ell_inf,
                                 "predicted_slope": cond.predicted_slope, "predicted_verdict": cond.predicted_verdict,
                                 "best_steady_state_x": cond.best_steady_state[0].tolist(),

@@ -136,7 +136,8 @@ def thm1_stability(variant, res, tr):
             res.details["plots"] = [{"title": "Theorem 1: ‖x_k − x∞‖ (preview law)", "kind": "semilogy",
                                      "x": list(range(K + 1)),
                                      "series": {"‖x_k − x∞‖": np.maximum(errn, tol.TINY).tolist(),
-                                                "ρ^k ‖x_0 − x∞‖": (errn[0] * rho ** np.arange(K + 1)).tolist()},
+                                                "rate ρ(φ)^k, drawn through k = 0 (a decay rate, not a bound)":
+                                                    (errn[0] * rho ** np.arange(K + 1)).tolist()},
                                      "xlabel": "k", "ylabel": "norm"}]
     phin = np.linalg.matrix_power(tr.phi, p.n)
     res.measure("‖φ^n‖₂ (zero iff φ nilpotent, as the proof says)", float(np.linalg.norm(phin, 2)), relation="info",
@@ -758,11 +759,17 @@ def table1(variant, res):
                   f"from the same reference samples, {paper_ratio:.4g} in Table I)")
     tj = trajs["extrapolation"]
     step_ = max(1, tj.x.shape[0] // 400)
-    res.details["plots"] = [{"title": f"Tracked outputs under (17): {lab}", "kind": "line",
+    units = tuple(getattr(variant, "output_units", ()) or ())
+
+    def _ylabel(j, lab):  # the tracked output's name and unit: "u" here is a velocity, not the input u
+        unit = units[j] if j < len(units) and units[j] else ""
+        return f"tracked output {lab}" + (f" [{unit}]" if unit else "")
+
+    res.details["plots"] = [{"title": f"Tracked output {lab} (y_r, not an input) under (17)", "kind": "line",
                              "x": tj.t[::step_].tolist(),
-                             "series": {"reference": tj.reference[::step_, j].tolist(),
-                                        "output": tj.y_r[::step_, j].tolist()},
-                             "xlabel": "t [s]", "ylabel": lab} for j, lab in enumerate(p.output_labels)]
+                             "series": {f"reference r ({lab})": tj.reference[::step_, j].tolist(),
+                                        f"output y_r ({lab})": tj.y_r[::step_, j].tolist()},
+                             "xlabel": "t [s]", "ylabel": _ylabel(j, lab)} for j, lab in enumerate(p.output_labels)]
     return res
 
 
