@@ -524,6 +524,11 @@ def write_report(model, results: Sequence[CheckResult], out_dir, *, stem: str | 
                          paper_level=[r.id for r in results if r.paper_level])
 
 
+#: the matrix cells' short verdict labels (the full verdict is the badge's title and aria-label)
+SHORT_VERDICTS = {CONFIRMED: "✓", REFUTED: "✗", CONDITIONAL: "cond", NOT_APPLICABLE: "n/a", NOT_REPRODUCIBLE: "n/r",
+                  ERROR: "err", "analysis": "an"}
+
+
 def render_index(summaries: Sequence[ReportSummary], *, command: str | None = None, seconds: float | None = None,
                  prov: dict | None = None) -> str:
     """``index.html``: every model with its verdict badges and a checks × models matrix."""
@@ -537,6 +542,7 @@ def render_index(summaries: Sequence[ReportSummary], *, command: str | None = No
                 check_order.append(cid)
     totals = _counts(v for s in summaries for v in s.model_verdicts.values())
     return _render_template("index.html", summaries=list(summaries), checks=check_order, anchor=_anchor,
+                            short_verdicts=SHORT_VERDICTS,
                             totals=totals, prov=prov if prov is not None else provenance(command=command),
                             seconds=seconds, counts=_counts, paper_level=paper_level)
 
