@@ -319,7 +319,7 @@ def test_lq_margins_verdict(name):
     assert res.verdict == expect, res.reason
 
 
-@pytest.mark.parametrize("check_id", ["mismatch_steady_state", "integral_servo_comparison"])
+@pytest.mark.parametrize("check_id", ["mismatch_steady_state", "integral_servo_comparison", "input_constraints"])
 @pytest.mark.parametrize("name", MODELS)
 def test_analyses_have_no_verdict_and_no_graded_measurement(name, check_id):
     res = results(name)[check_id]
@@ -345,3 +345,53 @@ def test_proof_scripts(script, model, expect, capsys, monkeypatch):
     assert f"Verdict: {expect}\n" in out, out
     assert exc.value.code == (1 if expect == "REFUTED" else 0)
     assert results(model)["thm2_under_mismatch" if script.startswith("thm2") else "lq_margins"].verdict == expect.lower()
+
+
+# ------------------------------------------------------------------ input limits: MPC and the constrained optimum
+@pytest.mark.parametrize("name", ["dc-motor", "quadruple-tank", "cartpole", "quadrotor"])
+def test_mpc_with_inactive_bounds_equals_recursion_7(name):
+    from lqt_verify.finite_horizon import finite_horizon
+    from lqt_verify.solvers import mpc
+
+    v = variant(name)
+    p = v.problem
+    r = _r(v)
+    L, K = 12, 6
+    ref = np.vstack([np.zeros((2, p.r)), np.tile(r, (K + L, 1))])  # a step two samples ahead: preview matters
+    big = 1e8 * (1 + np.abs(r).max())
+    run = mpc.mpc_simulation(p, ref[:K + 1], v.x0, L=L, u_max=big)
+    # independent: at each k, the first input of recursion (7) on the window r_k … r_{k+L} (held beyond r_K)
+    padded = np.vstack([ref[:K + 1], np.tile(ref[K], (L, 1))])
+    x = np.asarray(v.x0, dtype=float)
+    for k in range(K):
+        fh = finite_horizon(p, padded[k:k + L + 1], x)
+        scale = 1.0 + np.abs(fh.u[0]).max()
+        assert np.abs(run.u[k] - fh.u[0]).max() <= 1e-6 * scale, (k, run.u[k], fh.u[0])
+        x = p.A @ x + p.B @ fh.u[0]
+    # the constrained full-preview QP with inactive bounds is the unconstrained optimum (7)
+    opt = mpc.constrained_preview_qp(p, ref[:K + L], v.x0, u_max=big)
+    fh = finite_horizon(p, ref[:K + L], v.x0)
+    assert opt.cost == pytest.approx(fh.cost, rel=1e-7)
+
+
+@pytest.mark.parametrize("name", ["dc-motor", "cartpole", "quadruple-tank-overactuated"])
+def test_constrained_optimum_is_below_clipping_and_mpc(name):
+    from lqt_verify.solvers import mpc
+
+    v = variant(name)
+    p = v.problem
+    tr = _tracker(name)
+    r = _r(v)
+    ref = constant(41, r)
+    free = simulate(p, tr, ref, v.x0)
+    um = 0.4 * np.max(np.abs(free.u), axis=0)
+    clip = mpc.clipped_simulation(p, tr, ref, v.x0, u_max=um)
+    opt = mpc.constrained_preview_qp(p, ref, v.x0, u_max=um)
+    mp = mpc.mpc_simulation(p, ref, v.x0, L=10, u_max=um)
+    for run in (clip, opt, mp):
+        assert np.all(np.abs(run.u) <= um * (1 + 1e-7))
+        assert np.allclose(run.x[1:], run.x[:-1] @ p.A.T + run.u @ p.B.T, atol=1e-8 * (1 + np.abs(run.x).max()))
+    assert opt.cost <= clip.cost * (1 + 1e-7) and opt.cost <= mp.cost * (1 + 1e-7)
+    assert clip.cost > opt.cost * (1 + 1e-4)  # the bound is active: clipping is not optimal
+    with pytest.raises(ValueError, match="u_max"):
+        mpc.clipped_simulation(p, tr, ref, v.x0, u_max=-1.0)

@@ -409,5 +409,103 @@ def lq_margins(ev, res, partial):
     return res
 
 
+# ============================================================================ input limits (analysis)
+#: input-limit study: the run length (samples), the MPC preview L and the bound as a fraction of the unconstrained
+#: peak |u_i| of law (15) on the step from x0 to r∞ (when the model gives no u_max)
+LIMIT_RUN = 60
+LIMIT_MPC_L = 15
+LIMIT_FRACTION = 0.5
+
+
+def _limits(ev, run):
+    um = getattr(ev.variant, "u_max", None)
+    peak = np.max(np.abs(run.u), axis=0)
+    if um is not None:
+        return np.broadcast_to(np.asarray(um, dtype=float), peak.shape).copy(), "u_max of the model file"
+    top = float(np.max(peak)) or 1.0
+    um = np.where(peak > 0, LIMIT_FRACTION * peak, LIMIT_FRACTION * top)
+    return um, (f"u_max,i = {LIMIT_FRACTION:g} × the peak |u_i| of the unconstrained law (15) on this run "
+                f"(channels that stay at 0: {LIMIT_FRACTION:g} × the largest peak)")
+
+
+@check("input_constraints", kind="analysis", needs="tracker",
+       claim="analysis: with |u_i| ≤ u_max, the closed-form law (15) clipped against a constrained receding-horizon "
+             "MPC (cvxpy + Clarabel, the cost (5) over L samples of known reference) and the constrained full-preview "
+             "QP (the optimum); where clipping loses stability",
+       equations="(5), (7), (15) with |u_i| ≤ u_max,i")
+def input_constraints(ev, res, tracker):
+    from ..finite_horizon import finite_horizon
+    from ..solvers import mpc
+
+    p = ev.problem
+    r, rwhy = _reference(ev)
+    K = int(min(ev.horizon, LIMIT_RUN))
+    L = int(min(LIMIT_MPC_L, K))
+    ref = constant(K + 1, r)
+    law = ev.simulate(ref, law="preview")
+    um, why = _limits(ev, law)
+
+    def compute():
+        from ..errors import SolverError
+
+        unc = finite_horizon(p, ref, ev.x0)
+        clip = mpc.clipped_simulation(p, tracker, ref, ev.x0, u_max=um)
+        try:
+            opt = mpc.constrained_preview_qp(p, ref, ev.x0, u_max=um)
+            mp = mpc.mpc_simulation(p, ref, ev.x0, L=L, u_max=um)
+            failed = None
+        except SolverError as exc:
+            opt = mp = None
+            failed = str(exc)
+        longrun = mpc.clipped_simulation(p, tracker, constant(ev.horizon + 1, r), ev.x0, u_max=um)
+        return unc, clip, opt, mp, longrun, failed
+    unc, clip, opt, mp, longrun, failed = ev.memo(("input_constraints", K, L), compute)
+    from ..costs import tracking_cost
+
+    free = ev.simulate(constant(ev.horizon + 1, r), law="preview")  # the same long run without limits
+    if longrun.diverged:
+        settled = float("inf")
+    else:
+        settled = float(np.linalg.norm(longrun.x[-1] @ p.Cr.T - free.y_r[-1]) / np.linalg.norm(r))
+    res.measure(f"clipped vs unclipped law (15) after {ev.horizon} samples: ‖y_K(clipped) − y_K‖/‖r‖ "
+                "(inf: diverged)", settled, relation="info")
+    lost = bool(longrun.diverged or settled > 1e-2)
+    u_inf = rb.mismatch_steady_state(tracker, None, r)[1]
+    infeasible = bool(np.any(np.abs(u_inf) > um * (1 + 1e-12)))
+    res.measure("max_i |u∞,i| / u_max,i (> 1: r∞ cannot be held within the bounds)", float(np.max(np.abs(u_inf) / um)),
+                relation="info")
+    lost_text = ("the clipped law does NOT reach the unclipped law's steady state: "
+                 + ("r∞ needs |u∞| above the bound" if infeasible else "saturation breaks the loop"))
+    if opt is None:
+        res.measure("J(5) law (15) clipped", clip.cost, relation="info")
+        res.verdict = ANALYSIS
+        res.reason = (f"the constrained QPs were not solved ({failed}); the clipped law "
+                      + (lost_text[len("the clipped law "):] if lost else "settles like the unclipped law"))
+        return res
+
+    J_law = tracking_cost(p, law.x, law.u, ref)
+    rows = [["unconstrained optimum (7)", unc.cost, "—"], ["law (15), unconstrained", J_law, "—"]]
+    for name, run in (("law (15) clipped", clip), (f"MPC, L = {L}", mp), ("constrained full-preview QP", opt)):
+        gap = (run.cost - opt.cost) / opt.cost if opt.cost > 0 else 0.0
+        res.measure(f"J(5) {name}", run.cost, relation="info")
+        res.measure(f"(J − J_opt)/J_opt {name}", gap, relation="info")
+        rows.append([name, run.cost, gap])
+    res.measure("J(5) unconstrained optimum (7)", unc.cost, relation="info")
+    res.details["tables"] = [{"title": f"cost (5) over {K} samples, step from x0 to r∞ ({rwhy}); {why}",
+                              "columns": ["controller", "J (5)", "(J − J_opt)/J_opt"], "rows": rows}]
+    t = (np.arange(K + 1) * (p.dt or 1.0)).tolist()
+    res.details["plots"] = [{"title": "‖e_k‖ under input limits", "kind": "line", "x": t,
+                             "series": {"(15) clipped": np.linalg.norm(clip.x @ p.Cr.T - r, axis=1).tolist(),
+                                        f"MPC L = {L}": np.linalg.norm(mp.x @ p.Cr.T - r, axis=1).tolist(),
+                                        "constrained optimum": np.linalg.norm(opt.x @ p.Cr.T - r, axis=1).tolist()},
+                             "xlabel": "t [s]" if p.dt else "k", "ylabel": "‖e_k‖"}]
+    res.verdict = ANALYSIS
+    res.reason = (f"measured with {why}: clipping costs {(clip.cost - opt.cost) / opt.cost:+.3g} and the MPC "
+                  f"{(mp.cost - opt.cost) / opt.cost:+.3g} relative to the constrained optimum; "
+                  + (lost_text if lost else "the clipped law reaches the unclipped law's steady state"))
+    return res
+
+
 #: the checks of this module, in report order: the report renders them in its "Beyond the paper" section
-BEYOND_THE_PAPER = ("thm2_under_mismatch", "mismatch_steady_state", "integral_servo_comparison", "lq_margins")
+BEYOND_THE_PAPER = ("thm2_under_mismatch", "mismatch_steady_state", "integral_servo_comparison", "lq_margins",
+                    "input_constraints")
