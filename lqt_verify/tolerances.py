@@ -141,9 +141,6 @@ def rel_diff(a, b) -> float:
 AGREE_RTOL = 0.05
 #: "significant increase" of input energy or tracking error (Section IV): a ratio (17)/(15) above 1 + this
 SIGNIFICANT_INCREASE = 0.10
-#: slack of the fitted geometric decay rate of ‖x_k − x∞‖ against ρ(φ), as a fraction of 1 − ρ: the envelope
-#: of a defective or clustered eigenvalue carries a polynomial factor k^j that biases the fitted rate upward
-RATE_SLACK = 0.05
 #: family-wise false-alarm probability of the batch-means tests of a noisy mean (Bonferroni over components)
 MEAN_TEST_ALPHA = 1e-3
 #: simulated ramp error vs its closed form E0 + E1·k, relative to the slope ‖b‖: the error is a difference of

@@ -90,7 +90,7 @@ def settled_horizon(start: int, decayed, *, cap: int = HORIZON_CAP) -> int | Non
 
 # ----------------------------------------------------------------------------- Theorem 1
 @check("thm1_stability", claim="Theorem 1: for a finite constant reference, laws (15) and (17) give a bounded "
-       "response that converges to x∞ = (I − φ)^-1 B M r∞, at the rate of ρ(φ).", equations="(18)–(21)",
+       "response that converges to x∞ = (I − φ)^-1 B M r∞ (x_k − x∞ = φ^k(x_0 − x∞), (19)–(21)).", equations="(18)–(21)",
        needs="tracker", kind="theorem")
 def thm1_stability(variant, res, tr):
     p = variant.problem
@@ -130,8 +130,11 @@ def thm1_stability(variant, res, tr):
         res.measure(f"[{law}] ‖x_K − x∞‖ / scale at K = {K}", errn[-1] / sc, tol.STEADY_STATE_RTOL)
         rate = _convergence_rate(errn)
         if rate is not None:
-            res.measure(f"[{law}] measured decay rate of ‖x_k − x∞‖", rate, rho + tol.RATE_SLACK * (1 - rho),
-                        note=f"ρ(φ) = {rho:.6g}; tolerance ρ + {tol.RATE_SLACK}·(1 − ρ)")
+            # information, not evidence: Theorem 1 claims convergence, not a rate, and a finite-stretch fit of
+            # ‖φ^k d‖ can exceed ρ on a defective or strongly non-normal φ (k^j ρ^k) although (19) holds exactly
+            # (graded above); an issue-12 population found such systems
+            res.measure(f"[{law}] measured decay rate of ‖x_k − x∞‖", rate, relation="info",
+                        note=f"ρ(φ) = {rho:.6g}: the rate (19) predicts asymptotically; a rate, not a claim")
         if law == "preview":
             res.details["plots"] = [{"title": "Theorem 1: ‖x_k − x∞‖ (preview law)", "kind": "semilogy",
                                      "x": list(range(K + 1)),
