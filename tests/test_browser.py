@@ -103,3 +103,122 @@ def test_screenshot_not_blank(site, tmp_path):
     # not a single-colour page: a visible share of pixels differs from the background
     background = np.median(rgb.reshape(-1, 3), axis=0)
     assert float(np.mean(np.any(np.abs(rgb - background) > 0.1, axis=-1))) > 0.01
+
+
+# ------------------------------------------------------------------ issue 14: layout checks in the real browser
+_HARNESS = """<!DOCTYPE html><html><body style="margin:0">
+<iframe id="f" src="%(src)s" style="width:1280px;height:2000px;border:0"></iframe>
+<pre id="result">pending</pre>
+<script>
+document.getElementById("f").addEventListener("load", function () {
+  var d = this.contentDocument, out = {};
+  try {
+    out.pageWidth = d.documentElement.scrollWidth;
+    // every SVG axes (ids <salt>-ax<k>-<role>, set by plots._tag_axes) and the text of its axis labels
+    out.svgs = Array.from(d.querySelectorAll("svg.plot")).map(function (svg) {
+      return Array.from(svg.querySelectorAll("g[id]")).filter(function (g) {
+        return /-ax[0-9]+-(plot|output|input)$/.test(g.id);
+      }).map(function (g) {
+        var base = g.id.replace(/-(plot|output|input)$/, "");
+        var lab = function (w) { var e = d.getElementById(base + "-" + w); return e ? e.textContent.trim() : ""; };
+        return {role: g.id.split("-").pop(), x: lab("xlabel"), y: lab("ylabel")};
+      });
+    });
+    // verdict table: the visible failure marks of each row
+    out.rows = Array.from(d.querySelectorAll("#verdict-table tr.verdict-row")).map(function (tr) {
+      var marks = Array.from(tr.querySelectorAll(".fail")).filter(function (e) {
+        var r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0;
+      });
+      return {check: tr.dataset.check, fails: marks.length};
+    });
+    // index matrix: can every cell be scrolled into view and is it then the element at its centre?
+    var wrap = d.querySelector(".matrix-wrap"), cells = Array.from(d.querySelectorAll("#matrix td"));
+    out.cells = cells.length; out.unreachable = [];
+    // cells outside the box at load are reachable only if the box is user-scrollable (overflow auto/scroll)
+    var box = wrap ? wrap.getBoundingClientRect() : {left: 0, right: 1280};
+    var scrollable = wrap && /auto|scroll/.test(getComputedStyle(wrap).overflowX);
+    cells.forEach(function (td, i) {
+      var r = td.getBoundingClientRect();
+      if ((r.right > Math.min(box.right, 1280) + 0.5 || r.left < box.left - 0.5) && !scrollable) out.unreachable.push(i);
+    });
+    cells.forEach(function (td, i) {
+      td.scrollIntoView({block: "center", inline: "center"});  // as a reader would: clear of the sticky parts
+      var r = td.getBoundingClientRect(), x = r.left + r.width / 2, y = r.top + r.height / 2;
+      var hit = d.elementFromPoint(x, y);
+      if (!(x >= 0 && x <= 1280 && hit && (hit === td || td.contains(hit))) && out.unreachable.indexOf(i) < 0)
+        out.unreachable.push(i);
+    });
+    out.wrapScrolls = wrap ? wrap.scrollWidth > wrap.clientWidth : null;
+  } catch (e) { out.error = String(e); }
+  document.getElementById("result").textContent = JSON.stringify(out);
+});
+</script></body></html>"""
+
+
+def _measure(tmp_path, directory: Path, page: str) -> dict:
+    import html
+    import json
+
+    harness = directory / f"harness-{page}"
+    harness.write_text(_HARNESS % {"src": page})
+    res = _run(tmp_path, "--allow-file-access-from-files", "--window-size=1300,2100", "--virtual-time-budget=10000",
+               "--dump-dom", harness.as_uri())
+    assert res.returncode == 0, res.stderr[-2000:]
+    text = res.stdout.split('<pre id="result">', 1)[1].split("</pre>", 1)[0]
+    data = json.loads(html.unescape(text))
+    assert "error" not in data, data
+    return data
+
+
+@pytest.fixture(scope="module")
+def quadrotor_site(tmp_path_factory):
+    """The real quadrotor report (every check) and an index of 16 models × 22 checks (summaries)."""
+    from lqt_verify.outputs.report import ReportSummary
+    from lqt_verify.outputs.runner import evaluate
+    from lqt_verify.results import VERDICTS
+
+    if CHROMIUM is None and not os.environ.get("LQT_REQUIRE_BROWSER"):
+        pytest.skip("Chromium is not installed")
+    out = tmp_path_factory.mktemp("quadrotor-site")
+    ev, results, _ = evaluate(get_variant("quadrotor"))
+    s = write_report(ev, results, out, command="pytest test_browser")
+    ids = [f"some_long_check_identifier_{i:02d}" for i in range(22)]
+    fakes = [ReportSummary(name=f"a-rather-long-model-name-{j:02d}", stem=f"m{j}", case="square", html=f"m{j}.html",
+                           verdicts={c: VERDICTS[(i + j) % len(VERDICTS)] for i, c in enumerate(ids)})
+             for j in range(15)]
+    write_index([s] + fakes, out, command="pytest test_browser", merge=False)
+    return out, s, results
+
+
+def test_every_svg_axis_is_labelled_and_outputs_carry_units(quadrotor_site, tmp_path):
+    out, s, _ = quadrotor_site
+    data = _measure(tmp_path, out, s.html)
+    assert len(data["svgs"]) >= 8
+    outputs = 0
+    for k, axes in enumerate(data["svgs"]):
+        assert axes, f"SVG {k}: no tagged axes"
+        assert all(a["y"] for a in axes), f"SVG {k}: an axes without a y label: {axes}"
+        # shared time axes are labelled once per column, at the bottom panel
+        assert sum(bool(a["x"]) for a in axes) >= (2 if any(a["role"] == "input" for a in axes) else 1), axes
+        for a in axes:
+            if a["role"] == "output":
+                outputs += 1
+                assert "[" in a["y"] and a["y"].endswith("]"), f"tracked-output axis without a unit: {a['y']!r}"
+    assert outputs >= 4 * len(get_variant("quadrotor").references)  # one panel per tracked output and reference
+
+
+def test_no_failing_measurement_is_hidden_in_the_verdict_table(quadrotor_site, tmp_path):
+    out, s, results = quadrotor_site
+    data = _measure(tmp_path, out, s.html)
+    shown = {row["check"]: row["fails"] for row in data["rows"]}
+    failed = {r.id: len(r.failed()) for r in results}
+    assert len(shown) >= 15 and {cid: failed[cid] for cid in shown} == shown  # every ✗ of every row is visible
+    assert sum(shown.values()) > 0  # the quadrotor has refuted claims: the test can fail
+
+
+def test_every_index_matrix_cell_is_reachable_at_1280px(quadrotor_site, tmp_path):
+    out, _, _ = quadrotor_site
+    data = _measure(tmp_path, out, "index.html")
+    assert data["cells"] >= 16 * 22  # 16 models × (the quadrotor's checks + 22 more)
+    assert data["unreachable"] == [], f"{len(data['unreachable'])} cells cannot be scrolled into view"
+    assert data["pageWidth"] <= 1280  # the page itself does not overflow; the matrix scrolls in its box

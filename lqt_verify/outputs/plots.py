@@ -34,6 +34,17 @@ def pyplot():
     return plt
 
 
+def _tag_axes(fig, salt: str) -> None:
+    """Give every visible axes and its axis labels an SVG id ``<salt>-ax<k>-<role>`` / ``…-xlabel`` / ``…-ylabel``
+    (role: ``output``, ``input`` or ``plot``, set by the plot functions as ``ax._lqt_role``), so that a test
+    can find each axis and its label in the page."""
+    for k, ax in enumerate(a for a in fig.axes if a.get_visible()):
+        role = getattr(ax, "_lqt_role", "plot")
+        ax.set_gid(f"{salt}-ax{k}-{role}")
+        ax.xaxis.label.set_gid(f"{salt}-ax{k}-xlabel")
+        ax.yaxis.label.set_gid(f"{salt}-ax{k}-ylabel")
+
+
 def figure_to_svg(fig) -> str:
     """Render ``fig`` to an inline SVG fragment and close it."""
     import matplotlib
@@ -41,6 +52,7 @@ def figure_to_svg(fig) -> str:
     plt = pyplot()
     buf = io.StringIO()
     salt = f"lqt{next(_counter)}x{id(fig):x}"
+    _tag_axes(fig, salt)
     # set and restore the two SVG parameters directly: rc_context deep-copies every rcParam per figure
     old = {k: matplotlib.rcParams[k] for k in ("svg.fonttype", "svg.hashsalt")}
     matplotlib.rcParams.update({"svg.fonttype": "none", "svg.hashsalt": salt})
@@ -55,7 +67,8 @@ def figure_to_svg(fig) -> str:
     text = re.sub(r"\s*<metadata>.*?</metadata>", "", text, count=1, flags=re.S)
     # drop ids nothing refers to (matplotlib's "figure_1", "axes_1", … repeat in every figure)
     refs = set(re.findall(r'#([A-Za-z_][\w.\-]*)', text))
-    text = re.sub(r'\sid="([^"]+)"', lambda m: m.group(0) if m.group(1) in refs else "", text)
+    text = re.sub(r'\sid="([^"]+)"', lambda m: m.group(0) if m.group(1) in refs or m.group(1).startswith(salt + "-")
+                  else "", text)
     # scale with the page: drop fixed pt size, keep the viewBox
     text = re.sub(r'(<svg[^>]*?)\swidth="[^"]*"\sheight="[^"]*"', r'\1 class="plot"', text, count=1)
     return text
@@ -200,9 +213,11 @@ def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labe
             xs, ys = downsample(tt[:-1][ku], tr.u[ku, j])
             panel(1, j, nm).plot(xs, ys, ls=ls, color=f"C{j}", lw=1.1)
     for i in range(nr):
+        axes[i, 0]._lqt_role = "output"  # read by _tag_axes: the SVG ids say which panel is which
         names = [output_labels[q] for q in range(i, r if i == nr - 1 else i + 1)]
         panel(0, i, nr).set_ylabel(_with_unit(", ".join(names), output_units, i), fontsize=FONT_LABEL)
     for j in range(nm):
+        axes[j, 1]._lqt_role = "input"
         names = [input_labels[q] for q in range(j, m if j == nm - 1 else j + 1)]
         panel(1, j, nm).set_ylabel(_with_unit(", ".join(names), input_units, j), fontsize=FONT_LABEL)
     shaded = bool(held and t.size > held and t[-1 - held] <= hi)
