@@ -319,7 +319,8 @@ def test_lq_margins_verdict(name):
     assert res.verdict == expect, res.reason
 
 
-@pytest.mark.parametrize("check_id", ["mismatch_steady_state", "integral_servo_comparison", "input_constraints"])
+@pytest.mark.parametrize("check_id", ["mismatch_steady_state", "integral_servo_comparison", "input_constraints",
+                                      "preview_length"])
 @pytest.mark.parametrize("name", MODELS)
 def test_analyses_have_no_verdict_and_no_graded_measurement(name, check_id):
     res = results(name)[check_id]
@@ -395,3 +396,46 @@ def test_constrained_optimum_is_below_clipping_and_mpc(name):
     assert clip.cost > opt.cost * (1 + 1e-4)  # the bound is active: clipping is not optimal
     with pytest.raises(ValueError, match="u_max"):
         mpc.clipped_simulation(p, tr, ref, v.x0, u_max=-1.0)
+
+
+# ------------------------------------------------------------------ preview length
+@pytest.mark.parametrize("name", ["dc-motor", "quadrotor", "quadruple-tank-nmp", "cartpole"])
+def test_preview_law_at_full_length_is_the_full_preview_qp(name):
+    """L ≥ N: the preview law equals the minimizer of the full-preview QP, solved independently as one sparse
+    KKT system (scipy) — to 1e-8; a short preview does not (the test can fail)."""
+    from lqt_verify import preview_law as pl
+
+    v = variant(name)
+    tr = _tracker(name)
+    ref = list(v.references.values())[0][:121]
+    N = ref.shape[0] - 1
+    x, u = pl.full_preview_kkt(tr, ref, v.x0)
+    for L in (N, N + 5, None):
+        run = pl.simulate_preview(tr, ref, v.x0, L=L)
+        assert np.abs(run.u - u).max() <= 1e-8 * np.abs(u).max(), L
+    short = pl.simulate_preview(tr, ref, v.x0, L=1)
+    assert np.abs(short.u - u).max() > 1e-6 * np.abs(u).max()
+    # the KKT point is optimal: the objective of any other trajectory (the short preview) is not lower
+    assert pl.preview_cost(tr, ref, x, u)[0] <= short.cost + 1e-9 * abs(short.cost)
+
+
+def test_preview_forcing_is_the_sum_of_adjoint_powers():
+    from lqt_verify import preview_law as pl
+
+    v = variant("quadruple-tank")
+    tr = _tracker("quadruple-tank")
+    p = v.problem
+    ref = v.references["sinusoid"]
+    N = ref.shape[0] - 1
+    phiT = tr.phi.T
+    g = p.reference_state(ref) @ p.Q.T
+    held = np.linalg.solve(np.eye(p.n) - phiT, g.T).T
+    for L in (1, 2, 5):
+        s = pl.preview_forcing(tr, ref, L)
+        for k in (0, 7, N - 3, N - 1):
+            direct = sum(np.linalg.matrix_power(phiT, j) @ g[min(k + 1 + j, N)] for j in range(L - 1))
+            direct = direct + np.linalg.matrix_power(phiT, L - 1) @ held[min(k + L, N)]
+            if k + L - 1 >= N:  # the window reaches the end, where the reference is held anyway
+                direct = sum(np.linalg.matrix_power(phiT, j) @ g[min(k + 1 + j, N)] for j in range(N - k - 1)) + \
+                    np.linalg.matrix_power(phiT, N - k - 1) @ held[N]
+            assert np.allclose(s[k], direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max()), (L, k)

@@ -506,6 +506,96 @@ def input_constraints(ev, res, tracker):
     return res
 
 
+# ============================================================================ preview length (analysis)
+#: "within 1 %": the preview gap (J(L) − J_opt)/S_opt at or below this
+PREVIEW_WITHIN = 0.01
+PREVIEW_GRID = (0, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
+
+
+def _preview_needed(gap, N: int) -> int:
+    """The smallest L with gap(L) ≤ PREVIEW_WITHIN, by doubling then bisection (gap decreasing in L; L = N is
+    the full preview, gap 0)."""
+    if gap(0) <= PREVIEW_WITHIN:
+        return 0
+    hi = 1
+    while hi < N and gap(hi) > PREVIEW_WITHIN:
+        hi *= 2
+    hi = min(hi, N)
+    lo = hi // 2  # gap(lo) > within (or lo = 0)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if gap(mid) <= PREVIEW_WITHIN else (mid, hi)
+    return hi
+
+
+@check("preview_length", kind="analysis", needs="tracker",
+       claim="analysis: how much preview the law is worth — the LQ law with L future reference samples "
+             "(closed-loop adjoint powers on r_{k+1} … r_{k+L}, the reference held afterwards) against the "
+             "full-preview optimum on every reference; where (15) and (17) sit; the L within 1 %",
+       equations="(7) in stationary form: s_j = Q x̃_j + φᵀ s_{j+1}; (15), (17)")
+def preview_length(ev, res, tracker):
+    from .. import preview_law as pl
+    from ..references import constant as const_ref
+
+    refs = dict(ev.references)
+    r, _ = _reference(ev)
+    refs.setdefault("constant r∞", const_ref(ev.horizon + 1, r))
+    rows, series = [], {}
+    grid_x = None
+    for name, ref in refs.items():
+        N = ref.shape[0] - 1
+        if N < 2:
+            continue
+        opt = pl.simulate_preview(tracker, ref, ev.x0, L=None)
+        scale = opt.running if opt.running > 0 else 1.0
+        memo: dict = {}
+
+        def gap(L, ref=ref, opt=opt, scale=scale, memo=memo):
+            if L not in memo:
+                memo[L] = (pl.simulate_preview(tracker, ref, ev.x0, L=int(L)).cost - opt.cost) / scale
+            return memo[L]
+        need = _preview_needed(gap, N)
+        grid = [L for L in PREVIEW_GRID if L <= N]
+        gaps = [gap(L) for L in grid]
+        laws = {}
+        for law in ("preview", "extrapolation"):
+            tj = ev.simulate(ref, law=law)
+            laws[law] = (pl.preview_cost(tracker, ref, tj.x, tj.u)[0] - opt.cost) / scale
+        res.measure(f"[{name}] samples of preview within {PREVIEW_WITHIN:.0%} of the full-preview optimum", need,
+                    relation="info")
+        res.measure(f"[{name}] gap of (15) (one-step preview, r_(k+2))", laws["preview"], relation="info")
+        res.measure(f"[{name}] gap of (17) (extrapolation)", laws["extrapolation"], relation="info")
+        rows.append([name, N, need, gaps[0], gaps[min(2, len(gaps) - 1)], laws["preview"], laws["extrapolation"]])
+        series[name] = [1.0 + max(g, 0.0) for g in gaps]
+        if grid_x is None or len(grid) > len(grid_x):
+            grid_x = grid
+    # the law at full preview against an independent sparse KKT solve of the full-preview QP (short run)
+    Nk = int(min(ev.horizon, 80))
+    ref_k = const_ref(Nk + 1, r)
+    x_k, u_k = pl.full_preview_kkt(tracker, ref_k, ev.x0)
+    law_k = pl.simulate_preview(tracker, ref_k, ev.x0, L=Nk)
+    kkt = float(np.max(np.abs(law_k.u - u_k)) / max(float(np.max(np.abs(u_k))), 1e-300))
+    res.measure(f"preview law with L = N = {Nk} vs sparse KKT solve of the full-preview QP: max|Δu|/max|u|", kkt,
+                relation="info")
+    res.details["tables"] = [{"title": "preview gap (J(L) − J_opt)/S_opt on the full-preview QP objective (S_opt: "
+                                       "its running cost at the optimum)",
+                              "columns": ["reference", "N", f"L within {PREVIEW_WITHIN:.0%}", "gap L = 0",
+                                          "gap L = 2", "gap (15)", "gap (17)"], "rows": rows}]
+    if grid_x:
+        res.details["plots"] = [{"title": "J(L)/J_opt − against L: 1 + (J(L) − J_opt)/S_opt", "kind": "semilogy",
+                                 "x": [float(L) for L in grid_x],
+                                 "series": {k: (v + [v[-1]] * (len(grid_x) - len(v)))[:len(grid_x)]
+                                            for k, v in series.items()},
+                                 "xlabel": "L (samples of preview)", "ylabel": "1 + gap"}]
+    if not kkt <= 1e-6:
+        res.verdict = ERROR
+        res.reason = f"the full-preview law and the KKT solve disagree (max|Δu|/max|u| = {kkt:.3g})"
+        return res
+    res.verdict = ANALYSIS
+    res.reason = "measured: samples of preview within 1 %: " + ", ".join(f"{row[0]} {row[2]}" for row in rows)
+    return res
+
+
 #: the checks of this module, in report order: the report renders them in its "Beyond the paper" section
 BEYOND_THE_PAPER = ("thm2_under_mismatch", "mismatch_steady_state", "integral_servo_comparison", "lq_margins",
-                    "input_constraints")
+                    "input_constraints", "preview_length")
