@@ -328,3 +328,26 @@ def test_proof_scripts_exit_2_on_bad_input(tmp_path):
                               timeout=120)
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.startswith("error: --model") and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_check_table_fits_the_terminal_and_lists_full_reasons(capsys, monkeypatch):
+    from lqt_verify.checks import check_ids, run_checks
+    from lqt_verify.models import get_variant
+
+    monkeypatch.setenv("COLUMNS", "90")
+    only = ["literal_cost_8", "rank_F"]
+    assert cli.main(["check", "--variant", "double-integrator", "--only", *only]) == 0
+    short = capsys.readouterr().out.splitlines()
+    assert all(len(line) <= 90 for line in short[1:]), [len(x) for x in short]
+    assert any(line.endswith("…") for line in short)  # a long reason is cut at a word, with an ellipsis
+    assert cli.main(["check", "--variant", "double-integrator", "--only", *only, "--full"]) == 0
+    full = capsys.readouterr().out
+    reason = next(r.reason for r in run_checks(get_variant("double-integrator"), only=["literal_cost_8"]))
+    assert " ".join(full.split()).count(" ".join(reason.split())) == 1
+    assert full.splitlines()[-1] == "2 confirmed"
+    assert cli.main(["checks"]) == 0
+    listing = capsys.readouterr().out
+    assert all(f"{cid} " in listing for cid in check_ids())
+    with pytest.raises(SystemExit):
+        cli.main(["check", "--help"])
+    assert "lqt-verify checks" in " ".join(capsys.readouterr().out.split())

@@ -3,7 +3,10 @@
 Sub-commands::
 
     lqt-verify variants
-    lqt-verify check (--variant NAME | --model FILE) [--json] [--only CHECK_ID ...]
+    lqt-verify checks
+    lqt-verify check (--variant NAME | --model FILE) [--json | --full] [--only CHECK_ID ...]
+    lqt-verify design (--variant NAME | --model FILE) [--json | --mat FILE]
+    lqt-verify template [FILE]
     lqt-verify report [--all | --variant NAME ... | --model FILE ...] [--out DIR] [--jobs J] [--only ...]
     lqt-verify campaign (SPEC.toml | --models PATH ...) [--workers N | --scheduler ADDRESS] [--out DIR] [--resume]
                         [--checks ID ...]
@@ -73,7 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--variant", metavar="NAME", help="a built-in variant (see `lqt-verify variants`)")
     src.add_argument("--model", metavar="FILE", help="a model file (.toml, .npz or .mat)")
     pc.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
-    pc.add_argument("--only", nargs="+", metavar="CHECK_ID", help="run only these checks")
+    pc.add_argument("--full", action="store_true", help="print the full reasons (wrapped), not one line each")
+    pc.add_argument("--only", nargs="+", metavar="CHECK_ID",
+                    help="run only these checks (`lqt-verify checks` lists the ids with claim and equations)")
+
+    sub.add_parser("checks", help="list the check ids with their kind, equations and claim")
 
     pr = sub.add_parser("report", help="write HTML + JSON reports and index.html",
                         description="Write one self-contained HTML report and one JSON file per model, and "
@@ -204,13 +211,63 @@ def _cmd_check(args, out) -> int:
         if not results:
             print("(no checks registered)", file=out)
         else:
-            rows = [[r.id, r.verdict, r.equations, (r.reason or r.claim).replace("\n", " ")[:100]] for r in results]
-            print(_table(rows, ["check", "verdict", "equations", "reason / claim"]), file=out)
-            counts = {}
-            for r in results:
-                counts[r.verdict] = counts.get(r.verdict, 0) + 1
-            print(", ".join(f"{n} {v}" for v, n in counts.items()), file=out)
+            print(_wrapped_table(results, full=args.full), file=out)
+            print(_counts_text(r.verdict for r in results), file=out)
     return _exit_code(results)
+
+
+def _terminal_width() -> int:
+    import shutil
+
+    return max(60, shutil.get_terminal_size((120, 24)).columns)
+
+
+def _wrapped_table(results, *, full: bool) -> str:
+    """The verdict table fitted to the terminal width: reasons shortened at a word with "…" (``full``: wrapped)."""
+    import textwrap
+
+    head = ["check", "verdict", "equations"]
+    cols = [[r.id for r in results], [r.verdict for r in results], [r.equations for r in results]]
+    widths = [max(len(h), *(len(x) for x in c)) for h, c in zip(head, cols)]
+    lead = sum(widths) + 2 * len(widths)
+    room = max(24, _terminal_width() - lead - 1)
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)) + "  reason / claim",
+             "  ".join("-" * w for w in widths) + "  " + "-" * min(room, 40)]
+    for r in results:
+        text = " ".join((r.reason or r.claim).split())
+        parts = textwrap.wrap(text, room) if full else [textwrap.shorten(text, room, placeholder=" …")]
+        cells = [r.id.ljust(widths[0]), r.verdict.ljust(widths[1]), r.equations.ljust(widths[2])]
+        lines.append(("  ".join(cells) + "  " + (parts[0] if parts else "")).rstrip())
+        lines += [" " * lead + p for p in parts[1:]]
+    return "\n".join(lines)
+
+
+def _counts_text(verdicts) -> str:
+    """Verdict counts in the one order used everywhere (:data:`lqt_verify.results.VERDICTS`)."""
+    from ..results import VERDICTS
+
+    verdicts = list(verdicts)
+    return ", ".join(f"{verdicts.count(v)} {v}" for v in VERDICTS if v in verdicts)
+
+
+def _cmd_checks(args, out) -> int:
+    """``lqt-verify checks``: every check id with its kind, equations and claim."""
+    import textwrap
+
+    from ..checks import CHECKS, check_ids
+    from ..results import CLAIM_KINDS
+
+    ids = check_ids()
+    width = max(len(c) for c in ids) if ids else 0
+    room = max(30, _terminal_width() - width - 2)
+    for cid in ids:
+        _, claim, eqs = CHECKS[cid]
+        kind = CLAIM_KINDS.get(cid, "")
+        body = textwrap.wrap(f"[{kind}] {eqs}: {' '.join(claim.split())}", room)
+        print(f"{cid:<{width}}  {body[0] if body else ''}", file=out)
+        for line in body[1:]:
+            print(" " * (width + 2) + line, file=out)
+    return EXIT_OK
 
 
 def design_payload(variant) -> dict:
@@ -310,17 +367,10 @@ class _Progress:
             if done == total:
                 self.stream.write("\n")
         else:
-            state = f"ERROR {summary.error}" if summary.error else ", ".join(
-                f"{n} {v}" for v, n in _count(summary.verdicts.values()).items()) or "no checks"
+            state = f"ERROR {summary.error}" if summary.error else \
+                _counts_text(summary.verdicts.values()) or "no checks"
             print(f"[{done}/{total}] {summary.name}: {state} ({summary.seconds:.1f} s)", file=self.stream,
                   flush=True)
-
-
-def _count(verdicts):
-    out = {}
-    for v in verdicts:
-        out[v] = out.get(v, 0) + 1
-    return out
 
 
 def _cmd_report(args, out, argv) -> int:
@@ -398,6 +448,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_variants(args, sys.stdout)
         if args.command == "check":
             return _cmd_check(args, sys.stdout)
+        if args.command == "checks":
+            return _cmd_checks(args, sys.stdout)
         if args.command == "campaign":
             return _cmd_campaign(args, sys.stdout)
         if args.command == "design":
