@@ -256,11 +256,15 @@ def mismatch_steady_state(ev, res, tracker):
 
 # ============================================================================ integral servo comparison (analysis)
 def _disturbances(ev, r):
+    """(d_in, d_out, label of d_in): 10 % of ‖u∞‖∞ on every input (when u∞ = 0 to round-off, as behind an
+    integrator: 1 % of each input's peak |u_k,i| in the step response), 5 % of ‖r‖∞ on every tracked output."""
     x, u, _ = rb.mismatch_steady_state(ev.tracker, None, r)
-    su = float(np.max(np.abs(u))) or 1.0
-    d_in = 0.1 * su * np.ones(ev.problem.m)
+    su = float(np.max(np.abs(u)))
+    peaks = np.max(np.abs(ev.simulate(constant(ev.horizon + 1, r), law="preview").u), axis=0)
     d_out = 0.05 * float(np.max(np.abs(r))) * np.ones(ev.problem.r)
-    return d_in, d_out
+    if su > 1e-8 * (float(np.max(peaks)) or 1.0):
+        return 0.1 * su * np.ones(ev.problem.m), d_out, "input d = 0.1·‖u∞‖∞·1"
+    return 0.01 * np.where(peaks > 0, peaks, 1.0), d_out, "input d_i = 0.01·max_k|u_k,i| (u∞ = 0)"
 
 
 @check("integral_servo_comparison", kind="analysis", needs="tracker", applies=(R_LE_M,),
@@ -284,9 +288,9 @@ def integral_servo_comparison(ev, res, tracker):
     tables = [{"title": "steady-state ‖e∞‖/‖r‖ under mismatch: (15) | Nx/Nu | integral servo",
                "columns": ["family", "δ", "(15)", "Nx/Nu", "integral servo"], "rows": rows}]
     # disturbances: formula and simulation
-    d_in, d_out = _disturbances(ev, r)
+    d_in, d_out, d_label = _disturbances(ev, r)
     drows = []
-    for label, kw in (("input d = 0.1·‖u∞‖∞·1", {"d_in": d_in}), ("output d_y = 0.05·‖r‖∞·1", {"d_out": d_out})):
+    for label, kw in ((d_label, {"d_in": d_in}), ("output d_y = 0.05·‖r‖∞·1", {"d_out": d_out})):
         _, _, e_f = rb.mismatch_steady_state(tracker, None, r, **kw)
         rho = float(rb.spectral_radius(tracker.phi))
         K = int(min(max(ev.horizon, np.ceil(np.log(1e-13) / np.log(max(rho, 1e-300)))), 20000)) if rho > 0 else ev.horizon
@@ -309,10 +313,13 @@ def integral_servo_comparison(ev, res, tracker):
     tables.append({"title": "constant disturbances (nominal plant): ‖e∞‖/‖r‖ by formula and by simulation",
                    "columns": ["disturbance", "(15) formula", "(15) simulated", "servo formula", "servo simulated"],
                    "rows": drows})
-    # transients on the nominal plant: (15) vs Nx/Nu vs servo, step to r from x0
+    # transients on the nominal plant: (15) vs Nx/Nu vs servo on a step to r∞ at a tenth of the run (on a
+    # reference constant from k = 0 the laws (15) and Nx/Nu coincide: both are −K_x x + M r)
     if nxnu is not None or servo is not None:
+        from ..references import step as step_ref
+
         K = ev.horizon
-        ref = constant(K + 1, r)
+        ref = step_ref(K + 1, r, start=max(1, K // 10))
         tj = ev.simulate(ref, law="preview")
         series = {"(15)": np.linalg.norm(tj.e, axis=1).tolist()}
         energies = [["(15)", float(np.sum(tj.e ** 2))]]
@@ -320,8 +327,8 @@ def integral_servo_comparison(ev, res, tracker):
             x = np.empty((K + 1, p.n))
             x[0] = ev.x0
             for k in range(K):
-                x[k + 1] = p.A @ x[k] + p.B @ (-tracker.Kx @ x[k] + nxnu.gain @ r)
-            e = x @ p.Cr.T - r
+                x[k + 1] = p.A @ x[k] + p.B @ (-tracker.Kx @ x[k] + nxnu.gain @ ref[k])
+            e = x @ p.Cr.T - ref
             series["Nx/Nu"] = np.linalg.norm(e, axis=1).tolist()
             energies.append(["Nx/Nu", float(np.sum(e ** 2))])
         if servo is not None:
@@ -333,10 +340,11 @@ def integral_servo_comparison(ev, res, tracker):
                 pass
         for name, val in energies:
             res.measure(f"Σ‖e_k‖² of the step response, {name} (nominal plant)", val, relation="info")
-        tables.append({"title": "transient on the nominal plant: Σ‖e_k‖² of the step response",
+        tables.append({"title": f"transient on the nominal plant: Σ‖e_k‖² for a step to r∞ at k = {max(1, K // 10)}",
                        "columns": ["controller", "Σ‖e_k‖²"], "rows": energies})
         t = (np.arange(K + 1) * (p.dt or 1.0)).tolist()
-        res.details["plots"] = [{"title": "step response on the nominal plant: ‖e_k‖", "kind": "semilogy", "x": t,
+        res.details["plots"] = [{"title": f"step to r∞ at k = {max(1, K // 10)} on the nominal plant: ‖e_k‖",
+                                 "kind": "semilogy", "x": t,
                                  "series": {k: [max(v, 1e-16) for v in s] for k, s in series.items()},
                                  "xlabel": "t [s]" if p.dt else "k", "ylabel": "‖e_k‖"}]
     res.details["tables"] = tables
