@@ -110,6 +110,9 @@ LITERAL_GAIN_NEGLIGIBLE = 1e-3
 #: max‖r_{k+2} − 2r_{k+1} + r_k‖ of (17) is at most this fraction of its range max‖r_k − r_0‖
 #: (a step: 1; a ramp held after 50 samples: 0.02; a sinusoid of period 100 samples: 0.004)
 SMOOTH_EXTRAPOLATION_RTOL = 0.05
+#: a reference is step-like (Section IV's "step-like reference signals") when its extrapolation error is at least
+#: this: the second difference max‖r_(k+2) − 2r_(k+1) + r_k‖ is half the reference's range or more (a step: 1)
+STEP_LIKE_EXTRAPOLATION = 0.5
 #: "(17) gives the same good tracking performance as (15)" (Section VI), read as: cost (5) of
 #: law (17) at most 10 % above that of law (15). Fixed before any run, not fitted to results.
 EXTRAPOLATION_COST_FACTOR = 1.10

@@ -29,11 +29,7 @@ def test_verdict_is_backed_by_numbers(name, check_id):
     res = results(name)[check_id]
     assert res.verdict != ERROR, f"{name}/{check_id}: {res.reason}"
     assert res.kind in KINDS, f"{check_id}: kind {res.kind!r} not declared"
-    if res.verdict == CONFIRMED and res.details.get("by_identity"):
-        # a claim that holds by an algebraic identity: stated in the reason, every measurement information only
-        assert res.details["by_identity"] in res.reason
-        assert all(m.passed is None for m in res.measurements), res.measurements
-    elif res.verdict in (CONFIRMED, REFUTED, CONDITIONAL):
+    if res.verdict in (CONFIRMED, REFUTED, CONDITIONAL):
         graded = [m for m in res.measurements if m.passed is not None]
         assert graded, f"{name}/{check_id}: a {res.verdict} verdict without a single graded measurement"
         for m in graded:

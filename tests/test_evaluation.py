@@ -49,12 +49,15 @@ def test_the_report_renders_without_designing_or_simulating_again(tmp_path):
 
     name = "double-integrator"
     ev, results, _ = evaluated(name)
-    with mock.patch("lqt_verify.design.solve_dare", side_effect=AssertionError("DARE solved again")), \
-            mock.patch("lqt_verify.simulation.simulate", side_effect=AssertionError("simulated again")):
+    # the names the design and the evaluation actually call (patched where they are looked up)
+    with mock.patch("lqt_verify.design.solve_dare_certified", side_effect=AssertionError("DARE solved again")), \
+            mock.patch("lqt_verify.design.regulator", side_effect=AssertionError("regulator computed again")), \
+            mock.patch("lqt_verify.evaluation.regulator", side_effect=AssertionError("regulator computed again")), \
+            mock.patch("lqt_verify.evaluation.simulate", side_effect=AssertionError("simulated again")):
         before = dict(ev.counts)
         write_report(ev, list(results.values()), tmp_path, stem="di")
-    # the report may simulate references no check simulated, but never designs again
-    assert ev.counts.get("regulator") == before.get("regulator") and ev.counts.get("tracker") == before.get("tracker")
+    # every reference the report draws was simulated by a check already, and nothing is designed again
+    assert ev.counts == before
     assert (tmp_path / "di.html").stat().st_size > 0
 
 
@@ -112,3 +115,14 @@ def test_applies_takes_preconditions_only():
     with pytest.raises(TypeError):
         check("_bad", claim="x", equations="-", kind="beyond", applies=("r <= m",))
     assert isinstance(HAS_ESTIMATOR, Precondition)
+
+
+def test_the_no_recomputation_test_can_fail(tmp_path):
+    """The patches above are on the names really called: a fresh evaluation must trip them."""
+    from lqt_verify.models import get_variant
+    from lqt_verify.outputs.report import write_report
+
+    ev = Evaluation(get_variant("double-integrator"))
+    with mock.patch("lqt_verify.evaluation.regulator", side_effect=AssertionError("regulator computed")):
+        with pytest.raises(AssertionError, match="regulator computed"):
+            write_report(ev, [], tmp_path, stem="di")

@@ -213,8 +213,10 @@ def test_every_graded_measurement_can_change_its_verdict(name):
 
 def test_identities_and_tautologies_are_information():
     res = results("double-integrator")
-    assert res["extrapolation_constant"].details.get("by_identity")
-    assert all(m.passed is None for m in res["extrapolation_constant"].measurements)
+    # the simulated coincidence follows from the identity: information; the identity itself is graded
+    ec = res["extrapolation_constant"].measurements
+    assert [m.passed for m in ec if m.name.startswith("[")] == [None, None]
+    assert [m for m in ec if m.passed is not None and "random samples" in m.name]
     fm = [m for m in res["thm2_zero_error"].measurements if m.name.startswith("‖F M − I‖")]
     assert fm and all(m.passed is None for m in fm)
     phin = [m for m in res["phi_nilpotent"].measurements if m.name == "‖φ^n‖₂"]
@@ -332,3 +334,22 @@ def test_no_error_verdict_on_random_valid_models():
                     "thm1_stability", "ramp_error", "ih_vs_centered_qp", "literal_cost_8_finite")):
                 bad.append(f"{v.name} {res.id}: {res.verdict}: {res.reason[:200]}")
     assert not bad, "\n".join(bad)
+
+
+def test_a_mistyped_extrapolated_law_is_refuted(monkeypatch):
+    """extrapolation_constant can fail: with (17) printed as K_S r_k + (K_Q − K_S) r_(k+1) (a plausible typo)
+    the printed laws no longer agree under r_(k+2) = 2r_(k+1) − r_k, and the check refutes."""
+    from lqt_verify.checks import run_check
+    from lqt_verify.design import Tracker
+
+    real = Tracker.feedforward
+
+    def typo(self, reference, *, law="preview", held=True):
+        if law == "extrapolation":
+            ref = np.asarray(reference, dtype=float)
+            return ref[:-1] @ self.KS.T + ref[1:] @ (self.KQ - self.KS).T
+        return real(self, reference, law=law, held=held)
+
+    monkeypatch.setattr(Tracker, "feedforward", typo)
+    res = run_check("extrapolation_constant", variant("double-integrator"))
+    assert res.verdict == REFUTED, res.reason

@@ -457,8 +457,8 @@ def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
     level = np.where(innov > 0, _CLIP_FRACTION * innov, 1.0)
     upd = clipped_innovation_update(est, level)
     ca, cb = (simulate_estimator_update(p, tr, r, x0, update=upd, C=est.C, xhat0=xh) for r, x0, xh in cases)
-    m_clip = res.measure("[clipped innovation] max_k ‖x^e_k(a) − x^e_k(b)‖ / D", rel_diff(ca, cb), relation="info",
-                note=f"x̂ = x̄ + L_o sat(y − C x̄), level = {_CLIP_FRACTION:g}·max|innovation| of (24); active on "
+    m_clip = res.measure("[clipped innovation] max_k ‖x^e_k(a) − x^e_k(b)‖ / D", rel_diff(ca, cb),
+                tol.STEADY_STATE_RTOL, note=f"x̂ = x̄ + L_o sat(y − C x̄), level = {_CLIP_FRACTION:g}·max|innovation| of (24); active on "
                      f"{ca.active_steps}/{cb.active_steps} samples (runs a/b); still separates: the innovation is −C A x^e_(k−1), a "
                      "function of the error alone")
     # projected estimate x̂ = Π_X(x̄ + L_o(y − C x̄)) on a box X that holds every state of both runs. Whether the
@@ -517,6 +517,13 @@ def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
     box_note = ("a box X that holds the state (a standard constrained estimator)" if pr.violation == 0.0 else
                 f"the range X of the states under (24) (the states under the projected estimator leave X by up to "
                 f"{pr.violation:.3g}: no box that holds them engaged the projection on this model)")
+    if m_clip.passed is False:
+        # noise-free, the clipped innovation is sat(−C A x^e_(k−1)): the error recursion sees neither state nor
+        # reference, so a difference here is a numerical problem of ours, not a property of the paper
+        res.verdict = ERROR
+        res.reason = (f"the clipped-innovation runs differ by {m_clip.value:.3g}·D although their error recursion "
+                      "cannot see the state or the reference: a numerical problem of ours")
+        return res
     if d_proj.passed:
         res.verdict = ERROR
         res.reason = ("the projected estimator never changed the estimation error on this model (projection active "
@@ -536,6 +543,9 @@ def _thm3_nonlinear(variant, res, tr, est, ref_a, ref_b, x0_b, prior_err):
 
 
 # ------------------------------------------------------------------ extrapolation and ramps
+#: seed and number of the random samples on which extrapolation_constant compares the printed laws
+EXTRAPOLATION_CHECK_SEED = 20261215
+EXTRAPOLATION_CHECK_SAMPLES = 32
 #: the algebra by which (17) equals (15) whenever the extrapolation of (17) is exact
 EXTRAPOLATION_IDENTITY = ("(15) with r_{k+2} = 2r_{k+1} − r_k: K_Q r_{k+1} − K_S(2r_{k+1} − r_k) = K_S r_k + "
                           "(K_Q − 2K_S) r_{k+1}, which is (17) term by term; a constant reference and an exact ramp "
@@ -545,8 +555,26 @@ EXTRAPOLATION_IDENTITY = ("(15) with r_{k+2} = 2r_{k+1} − r_k: K_Q r_{k+1} −
 @check("extrapolation_constant", claim="(15) and (17) coincide for constant references (and whenever "
        "r_{k+2} = 2r_{k+1} − r_k, e.g. exact ramps).", equations="(15), (17)", needs="tracker", kind="theorem")
 def extrapolation_constant(variant, res, tr):
-    """An algebraic identity of the printed (17): ``confirmed`` by the identity (``details["by_identity"]``);
-    the simulated difference is reported as information (it cannot fail where the identity holds)."""
+    """(17) is (15) with the linear extrapolation r_{k+2} = 2r_{k+1} − r_k substituted (Section IV).
+
+    Graded: the printed law (17) (:meth:`Tracker.feedforward`, ``law="extrapolation"``) against the printed law
+    (15) (``law="preview"``) fed r_{k+2} := 2r_{k+1} − r_k, on random samples (x_k, r_k, r_{k+1}) of this model's
+    scale — a derivation or transcription error in either printed law would show here. That both laws then
+    coincide in simulation on a constant reference and an exact ramp follows from it, and is information.
+    """
+    p = variant.problem
+    rng = np.random.default_rng(EXTRAPOLATION_CHECK_SEED)
+    r_scale = 1.0 + float(np.max(np.abs(variant.r_const)))
+    worst = 0.0
+    for _ in range(EXTRAPOLATION_CHECK_SAMPLES):
+        r0, r1 = (r_scale * rng.standard_normal(p.r) for _ in range(2))
+        v15 = tr.feedforward(np.vstack([r0, r1, 2 * r1 - r0]), law="preview", held=False)[0]
+        v17 = tr.feedforward(np.vstack([r0, r1]), law="extrapolation")[0]
+        size = (np.linalg.norm(tr.KQ, 2) + 3 * np.linalg.norm(tr.KS, 2)) * max(np.linalg.norm(r0), np.linalg.norm(r1))
+        worst = max(worst, float(np.linalg.norm(v15 - v17)) / max(size, tol.TINY))
+    res.measure(f"max over {EXTRAPOLATION_CHECK_SAMPLES} random samples of ‖v_k(17) − v_k(15 with r_(k+2) = "
+                "2r_(k+1) − r_k)‖ / ((‖K_Q‖ + 3‖K_S‖)·‖r‖)", worst, tol.LAW_COINCIDENCE_RTOL,
+                note="the identity " + EXTRAPOLATION_IDENTITY)
     K = variant.horizon
     cases = {"constant": constant(K + 1, variant.r_const), "exact ramp": ramp(K + 1, variant.r_const / max(K, 1))}
     for name, ref in cases.items():
@@ -558,11 +586,8 @@ def extrapolation_constant(variant, res, tr):
         sc = tol.scale(a.u[:last]) + tol.scale(tr.KQ @ ref[-1])
         res.measure(f"[{name}] max_k<K−1 ‖u_k(15) − u_k(17)‖ / scale",
                     float(np.max(np.abs(a.u[:last] - b.u[:last]))) / sc, relation="info",
-                    note="round-off by the identity (details.by_identity): information, not evidence")
-    res.verdict = CONFIRMED
-    res.details["by_identity"] = EXTRAPOLATION_IDENTITY
-    res.reason = f"holds by an algebraic identity, not by measurement: {EXTRAPOLATION_IDENTITY}"
-    return res
+                    note="follows from the identity graded above: information, not evidence")
+    return _verdict_from_measurements(res, "the printed (17) is not (15) with the linear extrapolation")
 
 
 def ramp_error_prediction(tracker, a, b) -> tuple[np.ndarray, np.ndarray]:
@@ -795,7 +820,7 @@ def energy_about_steady_state(tracker, traj) -> tuple[float, float]:
 
 @check("extrapolation_energy", claim="Section IV: for smooth references (17) tracks as well as (15) without "
        "significant increase in input energy; for step-like references the input energy increases significantly.",
-       equations="(17)", needs="tracker", kind="theorem")
+       equations="(17)", needs="tracker", kind="hypothesis")
 def extrapolation_energy(variant, res, tr):
     """Smooth/step is decided by the measured extrapolation error of the reference (``extrapolation_error``, the
     criterion of ``preview_optimality_gap``), not by its name.
@@ -811,8 +836,9 @@ def extrapolation_energy(variant, res, tr):
     rows = []
     K = variant.horizon
     refs = dict(variant.references)
-    if not any(np.isfinite(e := extrapolation_error(r)) and e >= 0.5 for r in refs.values()):
-        refs["step at k = %d" % _STEP_AT] = step(K + 1, variant.r_const, start=_STEP_AT)  # a step-like test signal
+    if not any(np.isfinite(e := extrapolation_error(r)) and e >= tol.STEP_LIKE_EXTRAPOLATION for r in refs.values()):
+        # a step-like test signal, to the model's r∞ (or (1, …, 1) where that is 0: a zero step is no step)
+        refs["step at k = %d" % _STEP_AT] = step(K + 1, claim_reference(variant, res), start=_STEP_AT)
     paper = paper_table1_energy_ratios()
     paper_max = max(v for k, v in paper.items() if k.startswith("δ"))
     smooth_ratios, step_ms = [], []
@@ -821,7 +847,7 @@ def extrapolation_energy(variant, res, tr):
         if not np.isfinite(xerr) or np.max(np.abs(ref - ref[0])) == 0:
             continue  # a constant reference: (15) = (17) (check extrapolation_constant)
         smooth = xerr <= tol.SMOOTH_EXTRAPOLATION_RTOL
-        steplike = xerr >= 0.5  # a jump: the second difference is of the size of the reference's range
+        steplike = xerr >= tol.STEP_LIKE_EXTRAPOLATION  # a jump: the second difference is of the reference's size
         if not (smooth or steplike):
             continue
         a = variant.simulate(ref, law="preview")
