@@ -192,7 +192,12 @@ def test_every_graded_measurement_can_change_its_verdict(name):
     """Re-run each check with one graded measurement flipped to the other side of its tolerance
     (:func:`lqt_verify.results.perturbed`): a confirmed verdict must change for every one of them, a refuted or
     conditional one when the flipped measurement is its only failure. A measurement whose flip changes nothing
-    could not have failed (or the verdict ignores it): it must be reported as info."""
+    is ignored by the verdict: it must be reported as info.
+
+    What this does not find (a referee's point): a measurement the verdict does use but that no model could fail,
+    because something upstream guarantees it (e.g. ρ(φ) < 1 − margin, which the design itself enforces). Those are
+    declared info where they are made (closed_loop_stable, dare_certificate, eq12_nonsingular) and the claims they
+    back are graded by an independent certificate instead."""
     ev = Evaluation(variant(name))
     stuck = []
     for cid in check_ids():
