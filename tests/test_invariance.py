@@ -47,9 +47,16 @@ def _kappa(t) -> float:
     return float(c.cond_gain * (1.0 + c.dare_stein_condition))
 
 
-def _user_solve_condition(t) -> float:
+def _solve_condition(t) -> float:
+    """Conditioning of the solves K_S goes through, measured unit-invariantly: F (inputs → tracked outputs, whose
+    units do not change), and I − φ and C_r C_rᵀ after row/column equilibration (a change of state units is a
+    diagonal scaling, which equilibration removes — the raw condition numbers would give a bound of 1e12+ that
+    no result could fail)."""
+    from lqt_verify.design import equilibrated_condition
+
     p = t.problem
-    return float(max(1.0, t.certificates.cond_F) * t.certificates.cond_I_minus_phi * np.linalg.cond(p.Cr @ p.Cr.T))
+    return float(max(1.0, t.certificates.cond_F) * t.certificates.cond_I_minus_phi_equilibrated
+                 * equilibrated_condition(p.Cr @ p.Cr.T))
 
 
 @st.composite
@@ -85,9 +92,8 @@ def test_design_invariant_under_state_units_and_cost_scale(pair):
     dKS = tol.rel_diff(t2.KS, t.KS)
     dP = tol.rel_diff(t2.P * (s[:, None] * s[None, :]) / c, t.P)  # S P' S / c = P
     assert dK <= bound, f"‖Kx'S − Kx‖/‖Kx‖ = {dK:.3g} > {bound:.3g} (κ = {kappa:.3g}, S = {s}, c = {c:g})"
-    # K_S = K_Q − M goes through solves with I − φ and C_r C_rᵀ in the user's coordinates, whose condition
-    # numbers do depend on the units (the equilibrated ones do not): they enter its tolerance
-    kS = max(_user_solve_condition(t), _user_solve_condition(t2))
+    # K_S = K_Q − M goes through solves with F, I − φ and C_r C_rᵀ: their (unit-invariant) conditioning enters
+    kS = max(_solve_condition(t), _solve_condition(t2))
     assert dKS <= bound * kS, f"K_S: {dKS:.3g} > {bound:.3g}·{kS:.3g}"
     assert dP <= bound, f"P: {dP:.3g} > {bound:.3g}"
 
