@@ -332,7 +332,8 @@ def test_analyses_have_no_verdict_and_no_graded_measurement(name, check_id):
 # ------------------------------------------------------------------ the standalone scripts
 @pytest.mark.parametrize("script,model,expect", [("thm2_under_mismatch.py", "dc-motor", "CONDITIONAL"),
                                                  ("thm2_under_mismatch.py", "cartpole", "CONFIRMED"),
-                                                 ("lq_margins.py", "dc-motor", "REFUTED")])
+                                                 ("lq_margins.py", "dc-motor", "REFUTED"),
+                                                 ("beyond_analyses.py", "dc-motor", "ANALYSIS")])
 def test_proof_scripts(script, model, expect, capsys, monkeypatch):
     import runpy
     import sys
@@ -345,7 +346,9 @@ def test_proof_scripts(script, model, expect, capsys, monkeypatch):
     out = capsys.readouterr().out
     assert f"Verdict: {expect}\n" in out, out
     assert exc.value.code == (1 if expect == "REFUTED" else 0)
-    assert results(model)["thm2_under_mismatch" if script.startswith("thm2") else "lq_margins"].verdict == expect.lower()
+    cid = {"thm2_under_mismatch.py": "thm2_under_mismatch", "lq_margins.py": "lq_margins",
+           "beyond_analyses.py": "preview_length"}[script]
+    assert results(model)[cid].verdict == expect.lower()
 
 
 # ------------------------------------------------------------------ input limits: MPC and the constrained optimum
