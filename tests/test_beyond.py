@@ -51,7 +51,14 @@ def _settle(rho, floor=200):
 def test_factories_take_physical_parameters_with_unchanged_defaults():
     from lqt_verify.models import catalogue, get_variant
 
+    import inspect
+
+    from lqt_verify.models.variants import registered
+
     for name, params in PHYSICAL_PARAMETERS.items():
+        # the factory's keyword defaults are the named parameters (the campaigns of issue 12 read them)
+        sig = inspect.signature(registered()[name])
+        assert {k: q.default for k, q in sig.parameters.items()} == params
         v = get_variant(name)
         p = physical_plant(name, like=v.problem)
         assert np.array_equal(p.A, v.problem.A) and np.array_equal(p.B, v.problem.B)

@@ -229,11 +229,12 @@ _QUAD_NOTES_COMMON = (
 
 
 @register("quadrotor")
-def quadrotor(**params) -> Variant:
+def quadrotor(*, mass: float = 0.468, Ixx: float = 4.856e-3, Iyy: float = 4.856e-3, Izz: float = 8.801e-3,
+              drag: float = 0.25) -> Variant:
     """The paper's example (Section VI), stand-in model; estimator (24) by pole placement.
 
     ``params``: physical parameters of :func:`quadrotor_continuous` (mass, Ixx, Iyy, Izz, drag)."""
-    p = _quadrotor_problem("quadrotor", **params)
+    p = _quadrotor_problem("quadrotor", mass=mass, Ixx=Ixx, Iyy=Iyy, Izz=Izz, drag=drag)
     K = _QUAD_K
     poles = np.linspace(0.5, 0.6, p.n)
     est = estimator_from_poles(p, poles)
@@ -250,10 +251,11 @@ def quadrotor(**params) -> Variant:
 
 
 @register("quadrotor-kalman")
-def quadrotor_kalman(**params) -> Variant:
+def quadrotor_kalman(*, mass: float = 0.468, Ixx: float = 4.856e-3, Iyy: float = 4.856e-3, Izz: float = 8.801e-3,
+                     drag: float = 0.25) -> Variant:
     """The quadrotor stand-in with a steady-state Kalman filter and sensor/process noise (``params``: as
     :func:`quadrotor`)."""
-    p = _quadrotor_problem("quadrotor-kalman", **params)
+    p = _quadrotor_problem("quadrotor-kalman", mass=mass, Ixx=Ixx, Iyy=Iyy, Izz=Izz, drag=drag)
     K = _QUAD_K
     # measurement noise standard deviations: accelerometers 0.05 m/s^2, altimeter 0.02 m,
     # gyros 0.01 rad/s, heading 0.01 rad
@@ -333,11 +335,12 @@ def _tank_problem(name, op, *, Cr, Q1, Q2, R, description, params=None) -> Track
 
 
 @register("quadruple-tank")
-def quadruple_tank(**params) -> Variant:
+def quadruple_tank(*, A1: float = 28.0, A2: float = 32.0, A3: float = 28.0, A4: float = 32.0,
+                   k1: float = 3.33, k2: float = 3.35) -> Variant:
     """Johansson's quadruple tank at the minimum-phase point P−, both lower levels tracked (r = m = 2).
 
     ``params``: tank areas A1..A4 and pump gains k1, k2 (see :func:`_tank_continuous`)."""
-    p = _tank_problem("quadruple-tank", _P_MINUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1], params=params,
+    p = _tank_problem("quadruple-tank", _P_MINUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1], params=dict(A1=A1, A2=A2, A3=A3, A4=A4, k1=k1, k2=k2),
                       description="quadruple-tank process, minimum-phase P-, ZOH 5 s")
     K = settling_horizon(p)
     est = estimator_from_poles(p, np.array([0.5, 0.55, 0.6, 0.65]))
@@ -356,10 +359,11 @@ def quadruple_tank(**params) -> Variant:
 
 
 @register("quadruple-tank-overactuated")
-def quadruple_tank_overactuated(**params) -> Variant:
+def quadruple_tank_overactuated(*, A1: float = 28.0, A2: float = 32.0, A3: float = 28.0, A4: float = 32.0,
+                                k1: float = 3.33, k2: float = 3.35) -> Variant:
     """Quadruple tank P−, only h1 tracked with both pumps: r = 1 < m = 2 (pinv case of (14)); ``params`` as
     :func:`quadruple_tank`."""
-    p = _tank_problem("quadruple-tank-overactuated", _P_MINUS, Cr=np.eye(4)[:1], Q1=[0, 1, 1, 1], Q2=[10], params=params,
+    p = _tank_problem("quadruple-tank-overactuated", _P_MINUS, Cr=np.eye(4)[:1], Q1=[0, 1, 1, 1], Q2=[10], params=dict(A1=A1, A2=A2, A3=A3, A4=A4, k1=k1, k2=k2),
                       R=[1, 1], description="quadruple-tank P-, level 1 tracked with both pumps (r < m)")
     K = settling_horizon(p)
     return Variant(
@@ -375,10 +379,11 @@ def quadruple_tank_overactuated(**params) -> Variant:
 
 
 @register("quadruple-tank-nmp")
-def quadruple_tank_nmp(**params) -> Variant:
+def quadruple_tank_nmp(*, A1: float = 28.0, A2: float = 32.0, A3: float = 28.0, A4: float = 32.0,
+                       k1: float = 3.14, k2: float = 3.29) -> Variant:
     """Johansson's quadruple tank at the non-minimum-phase point P+ (γ1 + γ2 < 1); ``params`` as
     :func:`quadruple_tank`."""
-    p = _tank_problem("quadruple-tank-nmp", _P_PLUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1], params=params,
+    p = _tank_problem("quadruple-tank-nmp", _P_PLUS, Cr=np.eye(4)[:2], Q1=[0, 0, 1, 1], Q2=[10, 10], R=[1, 1], params=dict(A1=A1, A2=A2, A3=A3, A4=A4, k1=k1, k2=k2),
                       description="quadruple-tank process, non-minimum-phase P+, ZOH 5 s")
     K = settling_horizon(p)
     z = invariant_zeros(p.A, p.B, p.Cr)
@@ -435,9 +440,10 @@ _CART_NOTES = ("Cart 1.0 kg, pole 0.1 kg, pole half-length 0.5 m, g = 9.8 m/s^2 
 
 
 @register("cartpole")
-def cartpole(**params) -> Variant:
-    """Cart-pole upright, cart position tracked (r = m = 1): open-loop unstable plant (``params``: mc, mp, l)."""
-    A, B = _cartpole_continuous(**params)
+def cartpole(*, mc: float = 1.0, mp: float = 0.1, l: float = 0.5) -> Variant:
+    """Cart-pole upright, cart position tracked (r = m = 1): open-loop unstable plant (keywords: cart mass mc,
+    pole mass mp, pole half-length l)."""
+    A, B = _cartpole_continuous(mc=mc, mp=mp, l=l)
     C = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
     p = TrackingProblem.from_continuous(A, B, [[1.0, 0, 0, 0]], C=C, dt=_CART_DT, Q1=[0, 1, 10, 1], Q2=[10],
                                         R=[0.1], name="cartpole", description="cart-pole upright, cart position",
@@ -457,9 +463,9 @@ def cartpole(**params) -> Variant:
 
 
 @register("cartpole-underactuated")
-def cartpole_underactuated(**params) -> Variant:
+def cartpole_underactuated(*, mc: float = 1.0, mp: float = 0.1, l: float = 0.5) -> Variant:
     """Cart-pole: cart position AND pole angle tracked with one force (r = 2 > m = 1): (23) applies."""
-    A, B = _cartpole_continuous(**params)
+    A, B = _cartpole_continuous(mc=mc, mp=mp, l=l)
     p = TrackingProblem.from_continuous(A, B, [[1.0, 0, 0, 0], [0, 0, 1.0, 0]], dt=_CART_DT, Q1=[0, 1, 0, 1],
                                         Q2=[10, 10], R=[0.1], name="cartpole-underactuated",
                                         description="cart-pole upright, position and angle tracked (r > m)",
