@@ -173,6 +173,7 @@ def _check_json(capsys, path, only):
     ({"family": "perturbation", "model": "no-such-model.toml", "count": 2}, "model"),
     ({"family": "perturbation", "variant": "no-such-variant", "count": 2}, "variant"),
     ({"family": "random", "count": 1, "kind": "chaotic"}, "kind"),
+    ({"family": "perturbation", "variant": "dc-motor", "count": 2, "params": {"no_such_param": 0.1}}, "params"),
 ])
 def test_spec_errors_exit_2(tmp_path, capsys, pop, key):
     from lqt_verify.errors import InputError
@@ -232,3 +233,27 @@ def test_counterexample_loads_and_reproduces(serial200, capsys):
     res = _check_json(capsys, path, ["phi_nilpotent"])
     assert res[0]["verdict"] == "refuted"
     assert str(cx["seed"]) in path.read_text()
+
+
+def test_perturbation_families_named_parameters_and_relative(tmp_path):
+    """Named physical parameters of a catalogue factory (± fraction) and a relative ΔA/ΔB of a model file: the
+    drawn values are stored and stay in range, and the same spec draws the same systems."""
+    import inspect
+
+    from lqt_verify.models.variants import registered
+
+    nominal = inspect.signature(registered()["dc-motor"]).parameters["J"].default
+    spec = cp.parse_spec({"seed": 2, "chunk_size": 8, "checks": {"only": ["closed_loop_stable"]}, "population": [
+        {"family": "perturbation", "variant": "dc-motor", "count": 4, "params": {"J": 0.1}},
+        {"family": "perturbation", "model": str(EXAMPLES / "dc_motor.toml"), "count": 4, "relative": 0.05}]})
+    rows = cp.run_chunk(spec.data, 0)
+    assert [r.get("error_class") for r in rows] == [""] * 8
+    Js = [json.loads(r["params"])["params"]["J"] for r in rows[:4]]
+    assert all(abs(J / nominal - 1) <= 0.1 for J in Js) and len(set(Js)) == 4
+    v0 = cp.build_system(spec, 1, 0)[0]
+    from lqt_verify.models.modelfile import load_model
+
+    base = load_model(EXAMPLES / "dc_motor.toml").problem
+    # ZOH of the perturbed continuous A, B: differs from the nominal, same structure
+    assert not np.allclose(v0.problem.A, base.A) and v0.problem.A.shape == base.A.shape
+    assert [r["v:closed_loop_stable"] for r in rows] == [r["v:closed_loop_stable"] for r in cp.run_chunk(spec.data, 0)]
