@@ -887,7 +887,7 @@ class _Progress:
         rate = systems / dt if dt > 0 else 0.0
         left = self.systems - systems
         eta = left / rate if rate > 0 else float("nan")
-        msg = (f"\rchunks {done}/{self.total} done ({self.done0} resumed), {failed} failed, {in_flight} in flight; "
+        msg = (f"\rchunks {done}/{self.total} done ({self.done0} resumed), {failed} failed, {in_flight} queued or running; "
                f"{rate:.1f} systems/s, ETA {eta:.0f} s   ")
         self.stream.write(msg)
         self.stream.flush()
