@@ -172,16 +172,30 @@ def _measure(tmp_path, directory: Path, page: str) -> dict:
 
 @pytest.fixture(scope="module")
 def quadrotor_site(tmp_path_factory):
-    """The real quadrotor report (every check) and an index of 16 models × 22 checks (summaries)."""
+    """The quadrotor report (constructed results) and an index of 16 models × 22+ checks (summaries)."""
     from lqt_verify.outputs.report import ReportSummary
-    from lqt_verify.outputs.runner import evaluate
     from lqt_verify.results import VERDICTS
 
     if CHROMIUM is None and not os.environ.get("LQT_REQUIRE_BROWSER"):
         pytest.skip("Chromium is not installed")
     out = tmp_path_factory.mktemp("quadrotor-site")
-    ev, results, _ = evaluate(get_variant("quadrotor"))
-    s = write_report(ev, results, out, command="pytest test_browser")
+    # the real quadrotor model (its tracking figures with units) with constructed results: a refuted check
+    # whose failing measurements come after more passing and info lines than the verdict table shows
+    many = CheckResult("b.many", "a claim refuted by two of nine measurements", "(8)", "refuted", reason="two fail")
+    for i in range(5):
+        many.measure(f"info {i}", float(i), relation="info")
+    for i in range(2):
+        many.measure(f"passing {i}", 0.0, 1.0)
+    many.measure("failing a", 2.0, 1.0)
+    many.measure("failing b", 3.0, 1.0)
+    one = CheckResult("b.one", "a conditional claim", "(14)", "conditional", reason="needs r ≤ m")
+    one.measure("failing c", 5.0, 1.0)
+    ok = CheckResult("b.ok", "a confirmed claim", "(9)", "confirmed",
+                     details={"plots": [{"title": "ladder", "kind": "line", "x": [1, 2, 3],
+                                         "series": {"J_c": [1.0, 2.0, 3.0]}, "xlabel": "N", "ylabel": "J_c"}]})
+    ok.measure("residual", 1e-15, 1e-9)
+    results = [many, one, ok]
+    s = write_report(get_variant("quadrotor"), results, out, command="pytest test_browser")
     ids = [f"some_long_check_identifier_{i:02d}" for i in range(22)]
     fakes = [ReportSummary(name=f"a-rather-long-model-name-{j:02d}", stem=f"m{j}", case="square", html=f"m{j}.html",
                            verdicts={c: VERDICTS[(i + j) % len(VERDICTS)] for i, c in enumerate(ids)})
@@ -193,7 +207,7 @@ def quadrotor_site(tmp_path_factory):
 def test_every_svg_axis_is_labelled_and_outputs_carry_units(quadrotor_site, tmp_path):
     out, s, _ = quadrotor_site
     data = _measure(tmp_path, out, s.html)
-    assert len(data["svgs"]) >= 8
+    assert len(data["svgs"]) >= 3
     outputs = 0
     for k, axes in enumerate(data["svgs"]):
         assert axes, f"SVG {k}: no tagged axes"
@@ -212,8 +226,7 @@ def test_no_failing_measurement_is_hidden_in_the_verdict_table(quadrotor_site, t
     data = _measure(tmp_path, out, s.html)
     shown = {row["check"]: row["fails"] for row in data["rows"]}
     failed = {r.id: len(r.failed()) for r in results}
-    assert len(shown) >= 15 and {cid: failed[cid] for cid in shown} == shown  # every ✗ of every row is visible
-    assert sum(shown.values()) > 0  # the quadrotor has refuted claims: the test can fail
+    assert shown == failed == {"b.many": 2, "b.one": 1, "b.ok": 0}  # every ✗ of every row is visible
 
 
 def test_every_index_matrix_cell_is_reachable_at_1280px(quadrotor_site, tmp_path):

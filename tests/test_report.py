@@ -271,9 +271,12 @@ def test_certificate_table_grades_12_as_design_does():
     assert all(c["passed"] in (True, None) for c in rows.values()), rows
 
 
-def test_index_survives_a_single_model_report_into_the_same_folder(tmp_path, capsys):
+def test_index_survives_a_single_model_report_into_the_same_folder(tmp_path, capsys, monkeypatch):
     """issue 14: `report --variant X --out DIR` keeps listing every report already in DIR (built from their JSON)."""
-    from lqt_verify.outputs import cli
+    from lqt_verify.outputs import cli, plots
+
+    for name in ("tracking_plot", "eigenvalue_plot"):  # this test is about the index: skip drawing the figures
+        monkeypatch.setattr(plots, name, lambda *a, **k: '<svg class="plot"></svg>')
 
     out = tmp_path / "out"
     bad = tmp_path / "bad.toml"
