@@ -283,6 +283,16 @@ def quadrotor_kalman(*, mass: float = 0.468, Ixx: float = 4.856e-3, Iyy: float =
 _JOHANSSON = ("K. H. Johansson, \"The quadruple-tank process: a multivariable laboratory process with an "
               "adjustable zero\", IEEE Trans. Control Systems Technology 8(3):456-465, 2000")
 _TANK_STATES = ("h1", "h2", "h3", "h4")
+
+
+def _TANK_UNITS(p) -> dict:  # noqa: N802 - a table of units: tank levels in cm, pump voltages in V (Johansson)
+    return dict(state_units=("cm",) * 4, input_units=("V",) * p.m, output_units=("cm",) * p.r)
+
+
+def _CART_UNITS(p) -> dict:  # noqa: N802 - cart position m, pole angle rad, force N
+    units = {"x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s"}
+    return dict(state_units=tuple(units[s] for s in p.state_labels), input_units=("N",),
+                output_units=tuple(units[s] for s in p.output_labels))
 _TANK_INPUTS = ("v1", "v2")
 _TANK_DT = 5.0
 _TANK_AREA = (28.0, 32.0, 28.0, 32.0)  # A1..A4 in cm^2
@@ -351,7 +361,7 @@ def quadruple_tank(*, A1: float = 28.0, A2: float = 32.0, A3: float = 28.0, A4: 
         problem=p, x0=np.array([0.5, -0.5, 0.2, -0.2]), r_const=np.array([2.0, 1.0]), horizon=K,
         references=_freeze(_refs(K, _TANK_DT, amplitude=[2.0, 1.0], slope=[0.01, 0.005], period=600.0,
                                  hold=300.0, start=50.0)),
-        estimator=est, tags=("square", "textbook", "estimator"),
+        estimator=est, tags=("square", "textbook", "estimator"), **_TANK_UNITS(p),
         notes=_TANK_VERIFY + "ZOH at T = 5 s (time constants 23-90 s). Tracked: h1, h2 (cm). Measured C = kc "
               "(h1, h2) (V), (C, A) observable (h3 drains into h1, h4 into h2). Weights Q1 = diag(0,0,1,1) "
               "(upper tanks), Q2 = 10 I, R = I. Estimator (24) placed at (0.5, 0.55, 0.6, 0.65). Horizon from "
@@ -373,7 +383,7 @@ def quadruple_tank_overactuated(*, A1: float = 28.0, A2: float = 32.0, A3: float
         problem=p, x0=np.array([0.5, -0.5, 0.2, -0.2]), r_const=np.array([2.0]), horizon=K,
         references=_freeze(_refs(K, _TANK_DT, amplitude=[2.0], slope=[0.01], period=600.0, hold=300.0,
                                  start=50.0)),
-        tags=("under", "textbook", "overactuated"),
+        tags=("under", "textbook", "overactuated"), **_TANK_UNITS(p),
         notes=_TANK_VERIFY + "Only h1 is tracked (r = 1) with two pumps (m = 2): case 3 of (14), "
               "M = pinv(F). Q1 = diag(0, 1, 1, 1) weights h2..h4 (C-bar projects off h1), Q2 = 10, R = I.")
 
@@ -396,7 +406,7 @@ def quadruple_tank_nmp(*, A1: float = 28.0, A2: float = 32.0, A3: float = 28.0, 
         problem=p, x0=np.array([0.5, -0.5, 0.2, -0.2]), r_const=np.array([2.0, 1.0]), horizon=K,
         references=_freeze(_refs(K, _TANK_DT, amplitude=[2.0, 1.0], slope=[0.01, 0.005], period=600.0,
                                  hold=300.0, start=50.0)),
-        tags=("square", "textbook", "nmp"),
+        tags=("square", "textbook", "nmp"), **_TANK_UNITS(p),
         notes=_TANK_VERIFY + "P+: gamma1 + gamma2 = 0.77 < 1, so the continuous model has a right-half-plane "
               f"zero (computed: continuous zeros {np.array2string(np.real_if_close(zc), precision=5)}); after "
               f"ZOH at 5 s the discrete invariant zeros of (A, B, Cr) are "
@@ -456,7 +466,7 @@ def cartpole(*, mc: float = 1.0, mp: float = 0.1, l: float = 0.5) -> Variant:
         description="Cart-pole linearized upright (Barto et al. 1983), cart position tracked with the force: open-loop unstable.",
         source=_BARTO, problem=p, x0=np.array([0.0, 0.0, 0.05, 0.0]), r_const=np.array([1.0]), horizon=K,
         references=_freeze(_refs(K, _CART_DT, amplitude=[1.0], slope=[0.2], period=4.0, hold=2.0, start=0.2)),
-        estimator=est, tags=("square", "unstable", "estimator"),
+        estimator=est, tags=("square", "unstable", "estimator"), **_CART_UNITS(p),
         notes=_CART_NOTES + "Tracked output x. Q1 = diag(0, 1, 10, 1) (C-bar removes x), Q2 = 10, R = 0.1. "
               "Measured C = (x, theta) (encoder on cart and pole); (C, A) observable. Estimator (24) placed "
               "at (0.6, 0.65, 0.7, 0.75). x0 tilts the pole by 0.05 rad.")
@@ -478,7 +488,7 @@ def cartpole_underactuated(*, mc: float = 1.0, mp: float = 0.1, l: float = 0.5) 
         source=_BARTO, problem=p, x0=np.zeros(4), r_const=np.array([1.0, 0.1]), horizon=K,
         references=_freeze(_refs(K, _CART_DT, amplitude=[1.0, 0.1], slope=[0.2, 0.02], period=4.0, hold=2.0,
                                  start=0.2)),
-        tags=("over", "unstable", "underactuated"),
+        tags=("over", "unstable", "underactuated"), **_CART_UNITS(p),
         notes=_CART_NOTES + "Tracked (x, theta) with one input: case 2 of (14), M = (F^T F)^-1 F^T, so "
               "F M is a rank-1 projector and the steady-state error is (23), nonzero for a reference not "
               "in range(F) such as r = (1.0 m, 0.1 rad) (a constant nonzero angle cannot be held at rest). "
@@ -503,7 +513,7 @@ def double_integrator(*, mass: float = 1.0) -> Variant:
         source="textbook double integrator: unit mass pushed by a force, p'' = F; ZOH at T = 0.1 s",
         problem=p, x0=np.array([0.5, 0.0]), r_const=np.array([1.0]), horizon=K,
         references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.1], period=10.0, hold=5.0, start=1.0)),
-        tags=("square", "textbook"),
+        tags=("square", "textbook"), **dict(state_units=("m", "m/s"), input_units=("N",), output_units=("m",)),
         notes="Both open-loop eigenvalues at z = 1 (a Jordan block). Q1 = diag(0, 1) weights the velocity "
               "(C-bar removes the position), Q2 = 10, R = 0.1. ZOH gives A = [[1, T], [0, 1]], "
               "B = [T^2/2, T].")
@@ -534,7 +544,7 @@ def dc_motor(*, J: float = 0.01, b: float = 0.1, Km: float = 0.01, Ra: float = 1
                                       "speed (r = m = 1); not examples/dc_motor.toml (an angle servo)"),
         source=_CTMS, problem=p, x0=np.zeros(2), r_const=np.array([1.0]), horizon=K,
         references=_freeze(_refs(K, dt, amplitude=[1.0], slope=[0.5], period=2.0, hold=2.0, start=0.1)),
-        estimator=est, tags=("square", "textbook", "estimator"),
+        estimator=est, tags=("square", "textbook", "estimator"), **dict(state_units=("rad/s", "A"), input_units=("V",), output_units=("rad/s",)),
         notes="J w' = K i - b w, L i' = -R i - K w + V; state [w (rad/s), i (A)], input V (V); DC gain "
               "K/(bR + K^2) ~ 0.1 rad/s per V, so 1 rad/s needs about 10 V. Q1 = diag(0, 0.1) (current), "
               "Q2 = 100, R = 0.01. Measured C = speed (tachometer); estimator (24) placed at (0.5, 0.6).")
