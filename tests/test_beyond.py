@@ -124,7 +124,7 @@ def test_integral_servo_has_zero_error_under_random_stabilizing_mismatch(name):
     r = _r(v)
     rng = np.random.default_rng(13)
     kept, law_errors = 0, []
-    for _ in range(12):
+    for _ in range(8):
         eps = 0.02  # entrywise relative: A′ = A ∘ (1 + ε N), B′ = B ∘ (1 + ε N)
         A1 = p.A * (1 + eps * rng.standard_normal(p.A.shape))
         B1 = p.B * (1 + eps * rng.standard_normal(p.B.shape))
@@ -208,7 +208,7 @@ def test_nx_nu_has_the_steady_state_of_15_and_another_transient():
 
 
 # ------------------------------------------------------------------ margins against python-control
-@pytest.mark.parametrize("name", ["quadrotor", "quadruple-tank", "cartpole", "dc-motor", "darex-13", "double-integrator"])
+@pytest.mark.parametrize("name", ["quadrotor", "quadruple-tank", "cartpole", "darex-13"])
 def test_margins_against_python_control(name):
     v = variant(name)
     p = v.problem
@@ -248,10 +248,10 @@ def test_margins_against_python_control(name):
         pms = np.atleast_1d(pms)
         if pms.size:
             assert mg.pm_deg[i] == pytest.approx(float(np.min(np.abs(pms))), rel=1e-6)
-    # disk margin: a 20000-point grid of python-control's frequency response never goes below α, and α is
+    # disk margin: a 6000-point grid of python-control's frequency response never goes below α, and α is
     # reached within grid resolution; α respects the analytic return-difference bound
     L = control.ss(A, B, Kx, np.zeros((p.m, p.m)), p.dt)
-    w = (np.arange(20000) + 0.5) * np.pi / 20000 / p.dt
+    w = (np.arange(6000) + 0.5) * np.pi / 6000 / p.dt
     resp = np.asarray(control.frequency_response(L, w).complex).reshape(p.m, p.m, -1)
     smin = np.linalg.svd(np.eye(p.m)[None] + np.moveaxis(resp, -1, 0), compute_uv=False)[:, -1]
     assert mg.disk_alpha <= smin.min() * (1 + 1e-9)

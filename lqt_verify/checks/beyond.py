@@ -420,8 +420,8 @@ def lq_margins(ev, res, partial):
 # ============================================================================ input limits (analysis)
 #: input-limit study: the run length (samples), the MPC preview L and the bound as a fraction of the unconstrained
 #: peak |u_i| of law (15) on the step from x0 to r∞ (when the model gives no u_max)
-LIMIT_RUN = 60
-LIMIT_MPC_L = 15
+LIMIT_RUN = 40
+LIMIT_MPC_L = 10
 LIMIT_FRACTION = 0.5
 
 
