@@ -377,6 +377,13 @@ def _balance_dare(A, B, Q, R):
     return A_b, B_b, 0.5 * (Q_b + Q_b.T), 0.5 * (Ru + Ru.T), d
 
 
+def balanced_dare(A, B, Q, R):
+    """``(A_b, B_b, Q_b, R_b, d)``: the DARE (9) in the balanced coordinates :func:`solve_dare_certified` works in
+    (:func:`_balance_dare`; P = D⁻¹ P_b D⁻¹, φ_b = D⁻¹ φ D). The checks compute their independent certificates here,
+    so that a change of state units cannot make them fail."""
+    return _balance_dare(*(np.asarray(M, dtype=float) for M in (A, B, Q, R)))
+
+
 def solve_dare_certified(A, B, Q, R, *, max_refinement_steps: int = 8) -> DARESolution:
     """Stabilizing solution of the DARE (9) from two independent solvers, refined and certified.
 

@@ -7,7 +7,8 @@ import warnings
 import numpy as np
 
 from .. import tolerances as tol
-from ..design import dare_residual, equilibrated_condition
+from ..design import balanced_dare, dare_residual, equilibrated_condition
+from ..problem import system_balance
 from ..results import CONFIRMED, ERROR, NOT_APPLICABLE, REFUTED
 from .registry import check
 
@@ -37,50 +38,106 @@ def riccati_value_iteration(A, B, Q, R, *, rtol: float = tol.VALUE_ITERATION_STO
 @check("dare_certificate", claim="P of (9) solves the DARE and is the limit of the finite-horizon recursion (7); "
        "P is positive semidefinite.", equations="(7), (9)", needs="partial", kind="theorem")
 def dare_certificate(variant, res, d):
+    """Certificates of P, all in the balanced coordinates of :func:`~lqt_verify.design.balanced_dare`
+    (P_b = D P D), so that a change of state units cannot change them.
+
+    * the relative DARE residual is *information*: :func:`~lqt_verify.design.solve_dare_certified` accepts P
+      only when it is below ``Certificates.dare_residual_tol``, so it cannot fail here;
+    * graded, independent of the solver that produced P: eig(P_b) ≥ −PSD_RTOL·‖P_b‖, the second DARE solver's
+      P (``dare_cross_check`` ≤ its forward-error bound ``dare_cross_check_tol``) and the value iteration of (7).
+
+    The claim is a theorem of LQ theory under the assumptions the design verified (stabilizable, no unobservable
+    mode on the unit circle), so a failing certificate of ours is ``error`` (our numerics), never ``refuted``.
+    When the second solver did not run (slycot missing or failed: ``dare_cross_check`` is NaN) that is recorded
+    as information, and the value iteration alone is the independent certificate; when that did not converge
+    either, nothing independent remains and the verdict is ``error``.
+    """
     p = variant.problem
+    sol = d.regulator.dare
+    A_b, B_b, Q_b, R_b, db = balanced_dare(p.A, p.B, p.Q, p.R)
+    P_b = d.P * db[:, None] * db[None, :]
+    P_b = 0.5 * P_b + 0.5 * P_b.T
     resid = dare_residual(p.A, p.B, p.Q, p.R, d.P)
-    res.measure("relative DARE residual", resid, tol.DARE_RESIDUAL_RTOL)
-    eigP = np.linalg.eigvalsh(d.P)
-    res.measure("min eig(P) / max eig(P)", eigP[0] / max(eigP[-1], np.finfo(float).tiny), -tol.PSD_RTOL, ">=")
-    Pvi, iters, converged = riccati_value_iteration(p.A, p.B, p.Q, p.R)
-    rd = tol.rel_diff(Pvi, d.P)
+    res_tol = sol.residual_tol if sol is not None else tol.DARE_RESIDUAL_RTOL
+    res.measure("relative DARE residual (balanced coordinates)", resid, relation="info",
+                note=f"guaranteed by the design (solve_dare_certified accepts P only when it is ≤ {res_tol:.3g}): "
+                     "information, not evidence")
+    eigP = np.linalg.eigvalsh(P_b)
+    res.measure("min eig(P_b) / max eig(P_b) (balanced coordinates)", eigP[0] / max(eigP[-1], np.finfo(float).tiny),
+                -tol.PSD_RTOL, ">=")
+    independent = []
+    if sol is not None and np.isfinite(sol.cross_check):
+        res.measure("‖P − P_other‖/‖P‖ (second DARE solver, balanced)", sol.cross_check, sol.cross_check_tol,
+                    note=f"P from {sol.solver} against another solver's unrefined P; tolerance = first-order "
+                         "forward-error bound CROSS_CHECK_SAFETY·κ·(residuals)/‖P‖")
+        independent.append("second DARE solver")
+    else:
+        why = "no DARE provenance" if sol is None else (sol.other_solver_error or "no other solver")
+        res.measure("‖P − P_other‖/‖P‖ (second DARE solver, balanced)", float("nan"), relation="info",
+                    note=f"only one DARE solver ran ({why}): no cross-check")
+    Pvi, iters, converged = riccati_value_iteration(A_b, B_b, Q_b, R_b)
+    rd = tol.rel_diff(Pvi, P_b)
     rho = float(np.max(np.abs(np.linalg.eigvals(d.phi))))
     if converged:
         # the iteration contracts by ≈ ρ² near P: stopping at a relative step s leaves a distance ≤ s/(1 − ρ²)
         vi_tol = max(tol.FORMULA_RTOL, 10 * tol.VALUE_ITERATION_STOP / max(1 - rho ** 2, tol.EPS))
-        res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, vi_tol,
+        res.measure("‖P_valueiteration − P_dare‖/‖P‖ (balanced)", rd, vi_tol,
                     note=f"value iteration of (7) converged in {iters} iterations; tolerance 10·stop/(1 − ρ²)")
+        independent.append("value iteration of (7)")
     else:
-        res.measure("‖P_valueiteration − P_dare‖/‖P‖", rd, relation="info",
+        res.measure("‖P_valueiteration − P_dare‖/‖P‖ (balanced)", rd, relation="info",
                     note=f"value iteration of (7) did not converge in {iters} iterations (ρ(φ) = {rho:.8g}): "
-                         "no independent P; the residual certificate alone decides")
-    res.verdict = CONFIRMED if res.all_passed() else REFUTED
-    if res.verdict == REFUTED:
-        res.reason = "a DARE certificate failed: see the measurements"
+                         "no independent P from (7)")
+    failed = res.failed()
+    if failed:
+        res.verdict = ERROR
+        res.reason = ("an independent certificate of ours failed (" + "; ".join(
+            f"{m.name} = {m.value:.3g}, tolerance {m.relation} {m.tolerance:.3g}" for m in failed)
+            + "): a numerical failure of our verification, not evidence against (9)")
+    elif not independent:
+        res.verdict = ERROR
+        res.reason = ("no independent certificate of P: only one DARE solver ran and the value iteration of (7) did "
+                      "not converge; the residual alone is guaranteed by the design and decides nothing")
+    else:
+        res.verdict = CONFIRMED
+        if len(independent) == 1:
+            res.reason = f"certified by the {independent[0]} only (the other independent certificate did not run)"
     return res
 
 
 @check("closed_loop_stable", claim="The LQ state feedback places all closed-loop poles of φ = A − B·Kx strictly "
        "inside the unit circle.", equations="(9), (12)", needs="partial", kind="theorem")
 def closed_loop_stable(variant, res, d):
+    """ρ(φ) < 1 − STABILITY_MARGIN holds by construction (:func:`~lqt_verify.design.solve_dare_certified`
+    accepts no other P): information. The evidence is an independent Lyapunov certificate, computed on
+    φ_b = D⁻¹ φ D in the balanced coordinates of :func:`~lqt_verify.design.balanced_dare` (unit-invariant):
+    X > 0 with φ_bᵀ X φ_b − X + I = 0 exists iff ρ < 1. A failing certificate of ours is ``error``, never
+    ``refuted`` (the design would have raised NotStabilizingError on an unstable loop)."""
     p = variant.problem
     eig = np.linalg.eigvals(d.phi)
     rho = float(np.max(np.abs(eig)))
-    res.measure("spectral radius ρ(A − B·Kx)", rho, 1 - tol.STABILITY_MARGIN, "<")
+    res.measure("spectral radius ρ(A − B·Kx)", rho, relation="info",
+                note=f"below 1 − {tol.STABILITY_MARGIN:g} by construction (solve_dare_certified accepts only such P): "
+                     "information, not evidence")
     # independent certificate: a positive definite Lyapunov solution of φᵀXφ − X + I = 0 exists iff ρ < 1
     import scipy.linalg as sla
 
+    db = balanced_dare(p.A, p.B, p.Q, p.R)[-1]
+    phi_b = d.phi * db[None, :] / db[:, None]
     with warnings.catch_warnings():  # an ill-conditioned solve is judged by the residual below, not by a warning
         warnings.simplefilter("ignore", sla.LinAlgWarning)
-        X = sla.solve_discrete_lyapunov(d.phi.T, np.eye(p.n))
-    lyap_res = np.linalg.norm(d.phi.T @ X @ d.phi - X + np.eye(p.n)) / (1 + np.linalg.norm(X))
-    res.measure("Lyapunov residual ‖φᵀXφ − X + I‖/(1+‖X‖)", lyap_res, tol.FORMULA_RTOL * p.n)
-    res.measure("min eig(X) of the Lyapunov certificate", float(np.linalg.eigvalsh(0.5 * (X + X.T))[0]), 0.0, ">")
+        X = sla.solve_discrete_lyapunov(phi_b.T, np.eye(p.n))
+    lyap_res = np.linalg.norm(phi_b.T @ X @ phi_b - X + np.eye(p.n)) / (1 + np.linalg.norm(X))
+    res.measure("Lyapunov residual ‖φ_bᵀXφ_b − X + I‖/(1+‖X‖) (balanced)", lyap_res, tol.FORMULA_RTOL * p.n)
+    res.measure("min eig(X) of the Lyapunov certificate (balanced)", float(np.linalg.eigvalsh(0.5 * (X + X.T))[0]),
+                0.0, ">")
     res.details["eigenvalues"] = {"re": eig.real.tolist(), "im": eig.imag.tolist()}
-    ok = res.all_passed()
-    res.verdict = CONFIRMED if ok else REFUTED
-    if not ok:
-        res.reason = f"closed loop not certified stable: ρ = {rho:.6g}"
+    if res.all_passed():
+        res.verdict = CONFIRMED
+    else:
+        res.verdict = ERROR
+        res.reason = (f"our Lyapunov certificate failed in balanced coordinates (ρ = {rho:.6g} < 1 − margin holds by "
+                      "construction): a numerical failure of our verification, not evidence against the claim")
     return res
 
 
@@ -90,7 +147,9 @@ def eq12_nonsingular(variant, res, d):
     p = variant.problem
     lam = np.linalg.eigvals(d.phi)
     dist1 = float(np.min(np.abs(1.0 - lam)))
-    m_dist = res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, 0.0, ">")
+    res.measure("min_i |1 − λ_i(φ)| (no closed-loop pole at z = 1)", dist1, relation="info",
+                note=f"≥ STABILITY_MARGIN = {tol.STABILITY_MARGIN:g} because ρ(φ) < 1 − margin by construction "
+                     "(solve_dare_certified): information, not evidence")
     M = np.eye(p.n) - d.phi
     s = np.linalg.svd(M, compute_uv=False)
     res.measure("σ_min(I − φ)/σ_max(I − φ)", s[-1] / s[0], relation="info", note="raw, scaling-dependent")
@@ -108,7 +167,7 @@ def eq12_nonsingular(variant, res, d):
     if not consistent.passed:
         res.verdict = ERROR
         res.reason = "det(I − φ) and the characteristic polynomial at z = 1 disagree numerically: cannot decide"
-    elif m_dist.passed:
+    elif dist1 > 0:
         res.verdict = CONFIRMED
         if not well:
             res.reason = (f"(12) holds (ρ(φ) < 1, nearest closed-loop pole at distance {dist1:.3g} from z = 1); "
@@ -116,8 +175,9 @@ def eq12_nonsingular(variant, res, d):
                           "and F of (14) are ill-determined in floating point for this model — a numerical caveat "
                           "of ours, not an erratum of the paper")
     else:
-        res.verdict = REFUTED
-        res.reason = "a closed-loop pole at z = 1 or an inconsistent characteristic polynomial"
+        res.verdict = ERROR  # impossible when the design's ρ < 1 − margin holds: our eigenvalues are wrong
+        res.reason = (f"a computed closed-loop eigenvalue at distance {dist1:.3g} from z = 1 although ρ(φ) < 1 − margin "
+                      "by construction: our eigenvalue computation is inconsistent")
     return res
 
 
@@ -126,9 +186,24 @@ def rosenbrock_rank_at_one(problem) -> tuple[int, np.ndarray]:
 
     Normal rank is n + min(r, m); a drop means an invariant zero of (A, B, C_r) at z = 1. State feedback
     does not move invariant zeros, so rank F = rank(Rosenbrock at 1) − n whenever I − φ is invertible.
+
+    The SVD is taken in balanced coordinates, so that the verdict does not depend on the units: the states
+    by :func:`~lqt_verify.problem.system_balance` of (A, B, C_r) (A_b = D⁻¹AD, B_b = D⁻¹B, C_b = C_r D; a
+    similarity, exact in powers of 2), then the columns of B_b and the rows of C_b scaled to the 2-norm
+    max(‖A_b − I‖₂, 1) (a change of input and output units). Each step multiplies the Rosenbrock matrix by
+    nonsingular diagonal matrices on the left and right, which leaves its rank unchanged.
     """
     n, m, r = problem.n, problem.m, problem.r
-    Rb = np.block([[problem.A - np.eye(n), problem.B], [problem.Cr, np.zeros((r, m))]])
+    dd = system_balance(problem.A, inputs=(problem.B,), outputs=(problem.Cr,))
+    A_b = problem.A * dd[None, :] / dd[:, None]
+    B_b = problem.B / dd[:, None]
+    C_b = problem.Cr * dd[None, :]
+    size = max(float(np.linalg.norm(A_b - np.eye(n), 2)), 1.0)
+    bn = np.linalg.norm(B_b, axis=0)
+    B_b = B_b * np.where(bn > 0, size / np.where(bn > 0, bn, 1.0), 1.0)[None, :]
+    cn = np.linalg.norm(C_b, axis=1)
+    C_b = C_b * np.where(cn > 0, size / np.where(cn > 0, cn, 1.0), 1.0)[:, None]
+    Rb = np.block([[A_b - np.eye(n), B_b], [C_b, np.zeros((r, m))]])
     s = np.linalg.svd(Rb, compute_uv=False)
     thresh = tol.RANK_RTOL * max(Rb.shape) * s[0]
     return int(np.count_nonzero(s > thresh)), s
@@ -146,10 +221,10 @@ def rank_F(variant, res, d):
     expected = min(p.r, p.m)
     m_rank = res.measure("rank(F)", rank, expected, ">=", note=f"expected min(r, m) = {expected}; singular-value "
                          f"threshold {thresh:.3g}")
-    res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">",
+    res.measure("σ_min(F) / ‖|C_r|·|(I − φ)^-1|·|B|‖₂", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">",
                 note="relative to the size F would have without cancellation")
     rk_rb, s_rb = rosenbrock_rank_at_one(p)
-    res.measure("rank([[A − I, B], [C_r, 0]]) − n (independent)", rk_rb - p.n, relation="info",
+    res.measure("rank([[A − I, B], [C_r, 0]]) − n (independent, balanced)", rk_rb - p.n, relation="info",
                 note="should equal rank F: an invariant zero at z = 1 lowers both")
     m_cons = res.measure("rank F − (rank Rosenbrock − n)", abs(rank - (rk_rb - p.n)), 0, "<=")
     res.details["singular_values_F"] = s.tolist()

@@ -17,21 +17,40 @@ import scipy.linalg as sla
 from .. import tolerances as tol
 from .._validate import as_horizon, as_vector
 from ..costs import centralized_cost, centralized_stage_costs
-from ..design import Tracker, steady_state
-from ..errors import InputError
+from ..design import Tracker, balanced_dare, steady_state
+from ..errors import InputError, SolverError
 from ..problem import TrackingProblem
 from ..references import constant
 from ..simulation import simulate
-from .qp_common import QPResult, cached_problem, psd_factor, param_rows, solve_qp, u_scale, primal_residual
+from .qp_common import QPResult, cached_problem, param_rows, solve_qp, u_scale, primal_residual
 
 __all__ = ["literal_cost_qp", "LiteralCondition", "literal_cost_condition", "LiteralLadder", "literal_cost_ladder"]
 
 
 # ============================================================================ (b) literal (8)
-def _build_literal(problem: TrackingProblem, N: int):
+def _cost_factor(M: np.ndarray) -> np.ndarray:
+    """L with M = L Lᵀ (eigh), dropping only eigenvalues at round-off, ≤ n·eps·‖M‖₂: a cost weight of 1e-11·‖Q‖
+    is still a cost (:func:`~lqt_verify.solvers.qp_common.psd_factor` drops below PSD_RTOL·‖M‖, which changes
+    the literal cost (8) on models with widely spread weights, e.g. the quadrotor in balanced coordinates)."""
+    w, V = np.linalg.eigh(0.5 * (M + M.T))
+    keep = w > M.shape[0] * tol.EPS * max(float(np.max(np.abs(w))) if w.size else 0.0, np.finfo(float).tiny)
+    if not np.any(keep):
+        return np.zeros((M.shape[0], 1))
+    return V[:, keep] * np.sqrt(w[keep])
+
+
+def _build_literal(problem: TrackingProblem, N: int, balanced: bool = True):
+    """The QP in the balanced coordinates x = D x_b, u = E u_b of :func:`~lqt_verify.design.balanced_dare` (a change
+    of units, exact in powers of 2 for D): the cost is the same, and a badly scaled state (units 1e-6…1e6) no
+    longer drives Clarabel to 'optimal_inaccurate'. The variables X, U are the balanced ones; the parameters
+    x0, x̃∞, x∞ take balanced values (``dd``, ``ee`` are returned with the problem)."""
     n, m = problem.n, problem.m
-    A, B = problem.A, problem.B
-    Lq, Lr = psd_factor(problem.Q), psd_factor(problem.R)
+    A, B, Qb, Rb, dd = balanced_dare(problem.A, problem.B, problem.Q, problem.R)
+    rd = np.diag(problem.R)
+    ee = 1.0 / np.sqrt(rd) if np.all(rd > 0) else np.ones(m)
+    if not balanced:  # the user's coordinates (the fallback of literal_cost_qp)
+        A, B, Qb, Rb, dd, ee = problem.A, problem.B, problem.Q, problem.R, np.ones(n), np.ones(m)
+    Lq, Lr = _cost_factor(Qb), _cost_factor(Rb)
     X = cp.Variable((N + 1, n), name="X")
     U = cp.Variable((N, m), name="U")
     x0 = cp.Parameter(n, name="x0")
@@ -41,7 +60,7 @@ def _build_literal(problem: TrackingProblem, N: int):
     # ȳᵀQ1ȳ + eᵀQ2e = (x − x̃∞)ᵀQ(x − x̃∞) because C̄x̃∞ = 0 and C_r x̃∞ = r∞ (Section III)
     obj = (0.5 * cp.sum_squares((X[:-1] - param_rows(xt, N, n)) @ Lq) + 0.5 * cp.sum_squares(U @ Lr) - N * off)
     cons = [X[1:] == X[:-1] @ A.T + U @ B.T, X[0] == x0, X[N] == xN]
-    return cp.Problem(cp.Minimize(obj), cons), X, U, x0, xt, xN, off
+    return cp.Problem(cp.Minimize(obj), cons), X, U, x0, xt, xN, off, dd, ee
 
 
 def literal_cost_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: int, *,
@@ -65,16 +84,34 @@ def literal_cost_qp(problem: TrackingProblem, tracker: Tracker, r_inf, x0, N: in
     # ``steady`` = (x∞, u∞) of this tracker and r∞ when the caller has it (the ladder computes it once)
     x_inf, u_inf = steady_state(tracker, r_inf) if steady is None else steady
     ybar_inf = problem.Cbar @ x_inf
-    (prob, X, U, p0, pt, pN, poff), hit = cached_problem((id(problem), None, N, "literal-8"), (problem,),
-                                                  lambda: _build_literal(problem, N))
-    p0.value, pt.value, pN.value = x0, problem.reference_state(r_inf), x_inf
-    poff.value = 0.5 * float(ybar_inf @ problem.Q1 @ ybar_inf + u_inf @ problem.R @ u_inf)
-    status, iters, ct, st = solve_qp(prob, what=f"literal cost (8) QP (N = {N})", solver_options=solver_options)
-    x, u = X.value, U.value
-    return QPResult(x=x, u=u, objective=float(prob.value),
-                    cost=centralized_cost(problem, x, u, r_inf, x_inf, u_inf), status=status, iterations=iters,
-                    compile_time=ct, solve_time=st, primal_residual=primal_residual(problem, x, u, x0, xN=x_inf),
-                    solver=prob.solver_stats.solver_name, N=N, formulation="literal-8", cached=hit)
+    # solved in balanced coordinates (unit-invariant up to powers of 2); when Clarabel reports an inaccurate
+    # optimum there, or its primal residual in the user's units exceeds QP_RTOL, once more in the user's
+    # coordinates (balancing can also hurt: darex-11), and the result with the smaller residual is kept. Either
+    # is judged downstream by the same recomputed cost and primal residual.
+    best, first_error = None, None
+    for balanced in (True, False):
+        (prob, X, U, p0, pt, pN, poff, dd, ee), hit = cached_problem(
+            (id(problem), None, N, "literal-8", balanced), (problem,), lambda: _build_literal(problem, N, balanced))
+        p0.value, pt.value, pN.value = x0 / dd, problem.reference_state(r_inf) / dd, x_inf / dd
+        poff.value = 0.5 * float(ybar_inf @ problem.Q1 @ ybar_inf + u_inf @ problem.R @ u_inf)
+        try:
+            status, iters, ct, st = solve_qp(prob, what=f"literal cost (8) QP (N = {N})",
+                                             solver_options=solver_options)
+        except SolverError as exc:
+            first_error = first_error or exc
+            continue
+        x, u = X.value * dd[None, :], U.value * ee[None, :]  # back to the user's units
+        res = QPResult(x=x, u=u, objective=float(prob.value),
+                       cost=centralized_cost(problem, x, u, r_inf, x_inf, u_inf), status=status, iterations=iters,
+                       compile_time=ct, solve_time=st, primal_residual=primal_residual(problem, x, u, x0, xN=x_inf),
+                       solver=prob.solver_stats.solver_name, N=N, formulation="literal-8", cached=hit)
+        if best is None or res.primal_residual < best.primal_residual:
+            best = res
+        if best.primal_residual <= tol.QP_RTOL:
+            break
+    if best is None:
+        raise first_error
+    return best
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,12 +125,18 @@ class LiteralCondition:
     lam: np.ndarray
     """least-squares λ* of [A − I, B]ᵀλ = [q; s]"""
     residual: float
-    """‖[q; s] − [A − I, B]ᵀλ*‖ / scale"""
+    """unit-invariant size of the part of [q; s] outside the row space of [A − I, B], in the metric of the cost:
+    √(|descent| / C), with descent = −½ g_zᵀ(ZᵀHZ)⁻¹g_z the per-step gain of the best steady state (g_z: g on a
+    null-space basis of [A − I, B], computed in the balanced coordinates of :func:`~lqt_verify.design.balanced_dare`)
+    and the cost scale C = ½(x∞ᵀQx∞ + x̃∞ᵀQx̃∞ + u∞ᵀRu∞). Both are costs: invariant under any change of units.
+    Zero ⇔ [q; s] = [A − I, B]ᵀλ (the linear terms telescope)"""
     tolerance: float
     scale: float
     """‖Q‖₂(‖x∞‖ + ‖x̃∞‖) + ‖R‖₂‖u∞‖"""
     bounded: bool
-    """residual ≤ tolerance: the linear terms telescope, (8) = centered cost + constant + N·ℓ∞"""
+    """residual ≤ tolerance, i.e. |predicted slope − ℓ∞| ≤ ROWSPACE_RTOL²·C (a gain per step below the round-off
+    of the cost scale C, see ``residual``): the linear terms telescope,
+    (8) = centered cost + constant + N·ℓ∞"""
     ell_inf: float
     """ℓ(x∞, u∞) = ½e∞ᵀQ2e∞: the summand of (8) at the law's own steady state"""
     ell_tolerance: float
@@ -160,22 +203,30 @@ def literal_cost_condition(problem: TrackingProblem, tracker: Tracker, r_inf) ->
     Q, R = problem.Q, problem.R
     q = Q @ (x_inf - xt)
     s = R @ u_inf
-    g = np.concatenate([q, s])
-    G = np.hstack([problem.A - np.eye(n), problem.B])
-    lam, *_ = np.linalg.lstsq(G.T, g, rcond=None)
     sc = max(np.linalg.norm(Q, 2) * (np.linalg.norm(x_inf) + np.linalg.norm(xt)) + np.linalg.norm(R, 2)
              * np.linalg.norm(u_inf), np.finfo(float).tiny)
-    residual = float(np.linalg.norm(g - G.T @ lam) / sc)
     e_inf = problem.Cr @ x_inf - r_inf
     ell_inf = 0.5 * float(e_inf @ problem.Q2 @ e_inf)
     ell_tol = tol.ROUNDOFF_RTOL * _ell_scale(problem, x_inf, u_inf, xt)
-    Z = sla.null_space(G)
-    H = sla.block_diag(Q, R)
-    Hz = Z.T @ H @ Z
-    gz = Z.T @ g
+    # balanced coordinates x = D x_b, u = E u_b (a change of units): q_b = D q, s_b = E s, G_b = D⁻¹ G diag(D, E),
+    # H_b = diag(DQD, ERE); the descent (a cost) is the same in any units, the scales nearly so
+    A_b, B_b, Q_b, R_b, dd = balanced_dare(problem.A, problem.B, Q, R)
+    rd = np.diag(R)
+    ee = 1.0 / np.sqrt(rd) if np.all(rd > 0) else np.ones(problem.m)
+    g_b = np.concatenate([dd * q, ee * s])
+    G_b = np.hstack([A_b - np.eye(n), B_b])
+    lam_b, *_ = np.linalg.lstsq(G_b.T, g_b, rcond=None)
+    lam = lam_b / dd  # λᵀ(D⁻¹ G diag(D, E)) = λ_bᵀ G_b ⇔ λ = D⁻¹ λ_b
+    Z = sla.null_space(G_b)
+    Hz = Z.T @ sla.block_diag(Q_b, R_b) @ Z
+    gz = Z.T @ g_b
     w = -np.linalg.solve(Hz, gz)
-    z = Z @ w
+    z = np.concatenate([dd, ee]) * (Z @ w)
     descent = 0.5 * float(gz @ w)  # = −½ gzᵀ Hz⁻¹ gz ≤ 0
+    # the cost scale: the size of the quadratic terms ℓ is computed from at the steady state, a sum of costs and
+    # so invariant under any change of units (unlike ‖Q‖·‖x∞‖², which the former residual was relative to)
+    c_scale = 0.5 * (float(x_inf @ Q @ x_inf) + float(xt @ Q @ xt) + float(u_inf @ R @ u_inf))
+    residual = float(math.sqrt(abs(descent) / max(c_scale, np.finfo(float).tiny)))
     return LiteralCondition(q=q, s=s, lam=lam, residual=residual, tolerance=tol.ROWSPACE_RTOL, scale=sc,
                             bounded=bool(residual <= tol.ROWSPACE_RTOL), ell_inf=ell_inf, ell_tolerance=ell_tol,
                             law_finite=bool(ell_inf <= ell_tol), predicted_slope=ell_inf + descent,
