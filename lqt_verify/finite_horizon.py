@@ -133,84 +133,14 @@ def _newton_correction(A, B, Q, R, Pk) -> float:
     return val if np.isfinite(val) else float("inf")
 
 
-def _transient_sum(phi, M=None, *, max_power: int = 4096) -> tuple[float, float]:
-    """Upper bounds of :math:`\\sum_{j \\ge 0} \\|\\varphi^j\\|_2` and :math:`\\sum_{j \\ge 0} \\|M\\varphi^j\\|_2`
-    (inf if none is found within ``max_power`` powers).
-
-    With :math:`S_L = \\sum_{j<L} \\|\\varphi^j\\|` and the first L with :math:`\\|\\varphi^L\\| <= 1/2`,
-    :math:`\\sum_j \\|\\varphi^j\\| <= S_L / (1 - \\|\\varphi^L\\|)` (submultiplicativity); the same factor bounds the
-    tail of the second sum. Frobenius norms are used (>= the 2-norms, so the sums stay upper bounds; no SVD).
-    """
-    n = phi.shape[0]
-    P_ = np.eye(n)
-    S = SM = 0.0
-    for _ in range(max_power):
-        nrm = float(np.sqrt(np.einsum("ij,ij->", P_, P_)))
-        if nrm <= 0.5 and S > 0:
-            return S / (1.0 - nrm), SM / (1.0 - nrm)
-        S += nrm
-        if M is not None:
-            MP = M @ P_
-            SM += float(np.sqrt(np.einsum("ij,ij->", MP, MP)))
-        P_ = P_ @ phi
-        if not np.isfinite(S):
-            break
-    return float("inf"), float("inf")
-
-
-def _rows_max(a) -> float:
-    """max_k ‖a_k‖₂ over the rows of a."""
-    return float(np.sqrt(np.max(np.einsum("ij,ij->i", a, a)))) if a.size else 0.0
-
-
 def _lti_filter(phi, drive, x0, M, y_of) -> tuple[np.ndarray, str]:
-    """x_0 … x_K of :math:`x_{k+1} = \\varphi x_k + d_k` by :func:`lqt_verify.simulation.propagate`, with its error
-    bounded or estimated, for the states and for the quantity they feed, y_k = M x_k + c_k (``y_of(x)``: the
-    feedforward v or the input u; a y that cancels, y ≪ ‖M‖‖x‖, needs more than a normwise-accurate x).
+    """x_0 … x_K of :math:`x_{k+1} = \\varphi x_k + d_k` and how they were obtained: the one error-bounded
+    propagation :func:`lqt_verify.simulation.propagate_bounded` (Schur/lfilter pass, its error bounded from the
+    one-step residual with Σ‖φ^j‖ and Σ‖Mφ^j‖, refined, or step by step; ``PROPAGATE_RTOL``), holding the states
+    and the quantity they feed, y_k = M x_k + c_k (``y_of(x)``: the feedforward v or the input u), to it."""
+    from .simulation import propagate_bounded
 
-    The computed states have the residual :math:`r_k = \\varphi x_k + d_k - x_{k+1}`; their error obeys
-    :math:`e_{k+1} = \\varphi e_k + r_k`, so :math:`\\max\\|e_k\\| \\le \\sum_j\\|\\varphi^j\\| \\max\\|r_k\\|` and
-    :math:`\\max\\|M e_k\\| \\le \\sum_j\\|M\\varphi^j\\| \\max\\|r_k\\|` (:func:`_transient_sum`). Accepted when both,
-    relative to max‖x_k‖ and max‖y_k‖, are <= FH_FILTER_RTOL. Else, if they are <= FH_FILTER_GUARD (so
-    propagate is accurate to far better than 100 %), the correction δ = propagate(φ, r, 0) (fixed-precision
-    iterative refinement) is applied and is itself the estimate of the error removed; accepted when that
-    estimate, for x and for y, is <= FH_FILTER_RTOL (at most two corrections). Otherwise (e.g. the complex Schur
-    basis of a strongly non-normal φ) the recursion is evaluated step by step.
-    Returns the states and a description of what was needed.
-    """
-    from .simulation import propagate
-
-    tiny = np.finfo(float).tiny
-    S, SM = _transient_sum(phi, M)
-    x = propagate(phi, drive, x0)
-    zero = np.zeros_like(np.asarray(x0, dtype=float))
-
-    def residual(x_):
-        r_ = x_[:-1] @ phi.T
-        r_ += drive
-        r_ -= x_[1:]
-        return r_
-
-    r = residual(x)
-    rmax = _rows_max(r)
-    xs, ys = max(_rows_max(x), tiny), max(_rows_max(y_of(x)), tiny)
-    bound = max(S * rmax / xs, SM * rmax / ys)
-    if bound <= tol.FH_FILTER_RTOL:
-        return x, ""
-    if bound <= tol.FH_FILTER_GUARD:
-        for it in (1, 2):
-            delta = propagate(phi, r, zero)
-            est = max(_rows_max(delta) / xs, _rows_max(y_of(delta) - y_of(np.zeros_like(delta))) / ys)
-            x = x + delta
-            if est <= tol.FH_FILTER_RTOL:
-                return x, (f"{it} refinement step{'s' if it > 1 else ''} (a priori bound {bound:.1e}, estimated "
-                           f"error {est:.1e})")
-            r = residual(x)
-    x = np.empty_like(x)
-    x[0] = x0
-    for k in range(drive.shape[0]):
-        x[k + 1] = phi @ x[k] + drive[k]
-    return x, f"step by step (Schur/lfilter a priori error bound {bound:.1e})"
+    return propagate_bounded(phi, drive, x0, outputs=((M, y_of),))
 
 
 def _input_reduction(problem: TrackingProblem):
@@ -449,9 +379,9 @@ def finite_horizon(problem: TrackingProblem, reference, x0, *, method: str = "au
     k_c the gains are constant (P_k := P_{k_c}), the adjoint
     :math:`SR_k = Q\\tilde x_k + \\varphi^T SR_{k+1}` is a time-invariant filter over reversed time and the
     closed loop :math:`x_{k+1} = \\varphi x_k + B v_k` a time-invariant filter forward; both are evaluated by
-    :func:`lqt_verify.simulation.propagate` (complex Schur basis, :func:`scipy.signal.lfilter`), and each is
+    :func:`lqt_verify.simulation.propagate_bounded` (complex Schur basis, :func:`scipy.signal.lfilter`), and each is
     accepted only when its residual bounds its error, :math:`\\sum_j \\|\\varphi^j\\| \\max_k \\|r_k\\| \\le`
-    ``FH_FILTER_RTOL`` :math:`\\cdot \\max_k \\|x_k\\|` (otherwise refined by propagating the residual, or evaluated
+    ``PROPAGATE_RTOL`` :math:`\\cdot \\max_k \\|x_k\\|` (otherwise refined by propagating the residual, or evaluated
     step by step: a strongly non-normal φ). The steps k >= k_c (near N) stay exact. Where P_k is not certified within N steps (short horizons, slow closed
     loops) the exact recursion is used for every k; ``method``, ``converged_index``,
     ``convergence_measure`` and ``note`` of the result say which happened.

@@ -14,7 +14,7 @@ from .estimation import Estimator, check_stable
 from .problem import TrackingProblem
 from .references import as_reference
 
-__all__ = ["Trajectory", "simulate", "propagate", "LAWS"]
+__all__ = ["Trajectory", "simulate", "propagate", "propagate_bounded", "transient_sums", "LAWS"]
 
 LAWS = ("preview", "extrapolation")
 
@@ -43,6 +43,9 @@ class Trajectory:
     """measured outputs y_k = C x_k + v_k (with an estimator), K + 1 rows"""
     plant_mismatch: bool = False
     """True when the state was propagated with a ``plant=`` other than the design problem"""
+    propagation: str = ""
+    """how the closed loop was propagated without an estimator: "" for the error-bounded Schur/lfilter pass,
+    else what :func:`propagate_bounded` needed (refinement steps, or step by step); "step by step" with an estimator"""
 
     @property
     def t(self) -> np.ndarray:
@@ -55,19 +58,8 @@ class Trajectory:
         return None if self.xhat is None else self.xhat - self.x
 
 
-def propagate(phi, drive, x0) -> np.ndarray:
-    """States of :math:`x_{k+1} = \\varphi x_k + d_k`, k = 0 … K−1, for the rows :math:`d_k` of ``drive``.
-
-    Computed in the complex Schur basis :math:`\\varphi = Z T Z^H` (unitary, so backward stable): with
-    :math:`z = Z^H x` the last component is a scalar first-order recursion, and each earlier one is a scalar
-    recursion driven by the components already computed,
-    :math:`z_i(k+1) = T_{ii} z_i(k) + (Z^H d_k)_i + \\sum_{j>i} T_{ij} z_j(k)`,
-    which :func:`scipy.signal.lfilter` evaluates in compiled code. Cost O(n² K) without a Python loop over k;
-    the result equals the step-by-step recursion to round-off. Returns an array of shape (K + 1, n).
-    """
-    from scipy.linalg import schur
-    from scipy.signal import lfilter
-
+def _validated_recursion(phi, drive, x0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(φ, d, x_0) as float arrays of shapes (n, n), (K, n), (n,), or a typed input error naming the argument."""
     phi = v.as_matrix("phi", phi)
     n = phi.shape[0]
     if phi.shape != (n, n):
@@ -78,17 +70,31 @@ def propagate(phi, drive, x0) -> np.ndarray:
         drive = v.as_array("drive", drive, ndim=2)
     if drive.shape[1] != n:
         raise ShapeError(f"drive: expected shape (K, {n}), found {drive.shape}")
-    x0 = v.as_vector("x0", x0, n)
-    K = drive.shape[0]
+    return phi, drive, v.as_vector("x0", x0, n)
+
+
+def _complex_schur(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.linalg import schur
+
+    try:
+        return schur(phi, output="complex")
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise NumericalError(f"phi: the complex Schur form of the closed-loop matrix failed (condition "
+                             f"{np.linalg.cond(phi):.3g}): {exc}") from None
+
+
+def _schur_filter(TZ, drive: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """The fast pass of :func:`propagate`, with no error control: the recursion in the complex Schur basis
+    :math:`\\varphi = Z T Z^H` (``TZ = (T, Z)``), each component a scalar first-order recursion evaluated by
+    :func:`scipy.signal.lfilter`. Returns the (K + 1, n) states."""
+    from scipy.signal import lfilter
+
+    T, Z = TZ
+    K, n = drive.shape
     out = np.empty((K + 1, n))
     out[0] = x0
     if K == 0:
         return out
-    try:
-        T, Z = schur(phi, output="complex")
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise NumericalError(f"phi: the complex Schur form of the closed-loop matrix failed (condition "
-                             f"{np.linalg.cond(phi):.3g}): {exc}") from None
     h = drive @ Z.conj()  # rows (Z^H d_k)^T
     z0 = Z.conj().T @ np.asarray(x0, dtype=float)
     z = np.empty((K + 1, n), dtype=complex, order="F")  # z[k] = Z^H x_k; columns contiguous for the filters
@@ -99,6 +105,176 @@ def propagate(phi, drive, x0) -> np.ndarray:
         z[1:, i] = lfilter([1.0], [1.0, -lam], d, zi=np.array([lam * z0[i]]))[0]
     out[1:] = (z[1:] @ Z.T).real
     return out
+
+
+def _rows_max(a) -> float:
+    """max_k ‖a_k‖₂ over the rows of a (0 for no rows)."""
+    return float(np.sqrt(np.max(np.einsum("ij,ij->i", a, a)))) if a.size else 0.0
+
+
+#: transient sums of recent closed loops, keyed by the bytes of φ and of the M's (simulate is called many times
+#: with one tracker's φ); a small FIFO cache
+_TRANSIENT_CACHE: dict = {}
+_TRANSIENT_CACHE_SIZE = 64
+
+
+def transient_sums(phi, Ms=(), *, linear_powers: int = 512, max_doublings: int = 40) -> tuple[float, tuple]:
+    """Upper bounds of :math:`\\sum_{j \\ge 0} \\|\\varphi^j\\|_2` and of :math:`\\sum_{j \\ge 0} \\|M\\varphi^j\\|_2`
+    for each M of ``Ms`` (inf when none is found: :math:`\\rho(\\varphi) \\ge 1` or too close to 1).
+
+    With :math:`S_L = \\sum_{j<L} \\|\\varphi^j\\|` and :math:`\\|\\varphi^L\\| < 1`,
+    :math:`\\sum_j \\|\\varphi^j\\| <= S_L / (1 - \\|\\varphi^L\\|)` (submultiplicativity; the same factor bounds the
+    tails of the other sums). Powers are summed one by one (tight over a non-normal transient) up to the first L with
+    ‖φ^L‖ <= 1/64, or up to ``linear_powers``; beyond that, while ‖φ^L‖ > 1/2, L is doubled,
+    :math:`S_{2L} <= S_L (1 + \\|\\varphi^L\\|)` and :math:`\\varphi^{2L} = (\\varphi^L)^2`, so a slow closed loop
+    costs O(log) products. No SVD: ‖φ^L‖₂ is bounded by min(‖·‖_F, (‖·‖₁‖·‖_∞)^½), ‖Mφ^L‖₂ by ‖·‖_F, and
+    ‖φ⁰‖₂ = 1 exactly. The result is cached per (φ, Ms).
+    """
+    phi = np.asarray(phi, dtype=float)
+    Ms = tuple(np.asarray(M, dtype=float) for M in Ms)
+    key = (phi.shape, phi.tobytes(), tuple((M.shape, M.tobytes()) for M in Ms))
+    hit = _TRANSIENT_CACHE.get(key)
+    if hit is not None:
+        return hit
+
+    def norm2_bound(a):
+        ab = np.abs(a)
+        return min(float(np.sqrt(np.einsum("ij,ij->", a, a))),
+                   float(np.sqrt(ab.sum(axis=0).max() * ab.sum(axis=1).max())))
+
+    n = phi.shape[0]
+    Mall = np.vstack(Ms) if Ms else np.zeros((0, n))
+    starts = np.cumsum([0] + [M.shape[0] for M in Ms])[:-1]
+    P_ = np.eye(n)
+    S, SM = 0.0, np.zeros(len(Ms))
+    out = (float("inf"), tuple(float("inf") for _ in Ms))
+
+    def done(nrm):
+        return S / (1.0 - nrm), tuple(float(s) / (1.0 - nrm) for s in SM)
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        for L in range(linear_powers + 1):
+            nrm = 1.0 if L == 0 else norm2_bound(P_)
+            if not np.isfinite(nrm):
+                break
+            if L > 0 and (nrm <= 1.0 / 64 or (L == linear_powers and nrm <= 0.5)):
+                out = done(nrm)
+                break
+            if L == linear_powers:  # P_ = φ^L with ‖φ^L‖ > 1/2: double L from here
+                for _ in range(max_doublings):
+                    S *= 1.0 + nrm
+                    SM *= 1.0 + nrm
+                    P_ = P_ @ P_
+                    nrm = norm2_bound(P_)
+                    if not (np.isfinite(nrm) and np.isfinite(S)):
+                        break
+                    if nrm <= 0.5:
+                        out = done(nrm)
+                        break
+                break
+            S += nrm
+            if Ms:  # Frobenius norms of the blocks M_i φ^L of the stacked product
+                MP = Mall @ P_
+                SM += np.sqrt(np.add.reduceat(np.einsum("ij,ij->i", MP, MP), starts))
+            P_ = P_ @ phi
+    if len(_TRANSIENT_CACHE) >= _TRANSIENT_CACHE_SIZE:
+        _TRANSIENT_CACHE.pop(next(iter(_TRANSIENT_CACHE)))
+    _TRANSIENT_CACHE[key] = out
+    return out
+
+
+def propagate_bounded(phi, drive, x0, *, outputs=()) -> tuple[np.ndarray, str]:
+    """States :math:`x_0 … x_K` of :math:`x_{k+1} = \\varphi x_k + d_k` (rows :math:`d_k` of ``drive``), with the
+    error of the fast pass bounded; returns the states and how they were obtained ("" for the accepted fast pass).
+
+    ``outputs`` are pairs (M, y_of) of quantities the states feed, :math:`y_k = M x_k + c_k` (``y_of(x)`` returns
+    the rows y_k; e.g. an input u = −K_x x + v, or an output C_r x): a y much smaller than ‖M‖‖x‖ needs more than a
+    normwise-accurate x, so each is held to the same relative accuracy as the states.
+
+    1. Fast pass (:func:`_schur_filter`): the recursion in the complex Schur basis, each component a scalar
+       recursion by :func:`scipy.signal.lfilter` (compiled, O(n² K), no Python loop over k). On a strongly
+       non-normal φ this can be far from the recursion (1e-8 … 1e-3 relative seen), hence:
+    2. A posteriori bound: the computed states have the residual :math:`r_k = \\varphi x_k + d_k - x_{k+1}`
+       (vectorized), and their error obeys :math:`\\epsilon_{k+1} = \\varphi \\epsilon_k + r_k`, so
+       :math:`\\max_k\\|\\epsilon_k\\| \\le \\sum_j\\|\\varphi^j\\| \\max_k\\|r_k\\|` and
+       :math:`\\max_k\\|M\\epsilon_k\\| \\le \\sum_j\\|M\\varphi^j\\| \\max_k\\|r_k\\|` (:func:`transient_sums`).
+       Accepted when each bound is <= ``PROPAGATE_RTOL`` times max_k‖x_k‖ (resp. max_k‖y_k‖).
+    3. Else, if the bounds are <= ``PROPAGATE_GUARD`` (the fast pass certainly accurate to far better than
+       100 %): iterative refinement in fixed precision, δ = fast pass of (φ, r, 0), x ← x + δ, at most twice;
+       accepted when the last correction δ (the estimate of the error it removed), for x and each y, is
+       <= ``PROPAGATE_RTOL`` relative.
+    4. Otherwise: the recursion step by step, :math:`x_{k+1} = \\varphi x_k + d_k` as written.
+
+    Guarantee: in case 2 the returned states are within PROPAGATE_RTOL·max‖x_k‖ (and each y within
+    PROPAGATE_RTOL·max‖y_k‖) of the exact recursion, up to the rounding of the residual itself (≈ eps·‖φ‖‖x_k‖
+    per step, the rounding every step of the plain loop makes too); in case 3 the same holds for the error
+    estimate, not a bound; in case 4 the result is the plain loop itself (each step rounded once), with no
+    further claim. Nothing is guaranteed for an unstable φ beyond case 4 (the loop).
+
+    Raises
+    ------
+    ShapeError, NotRealError, NotFiniteError
+        φ not square, ``drive`` not (K, n), ``x0`` not (n,), complex or NaN/inf entries.
+    NumericalError
+        The complex Schur form of φ failed.
+    """
+    phi, drive, x0 = _validated_recursion(phi, drive, x0)
+    K = drive.shape[0]
+    if K == 0:
+        return x0[None, :].copy(), ""
+    TZ = _complex_schur(phi)
+    tiny = np.finfo(float).tiny
+    with np.errstate(over="ignore", invalid="ignore"):
+        x = _schur_filter(TZ, drive, x0)
+
+        def residual(x_):
+            r_ = x_[:-1] @ phi.T
+            r_ += drive
+            r_ -= x_[1:]
+            return r_
+
+        r = residual(x)
+        rmax = _rows_max(r)
+        bound = 0.0
+        if rmax > 0:
+            S, SM = transient_sums(phi, tuple(M for M, _ in outputs))
+            xs = max(_rows_max(x), tiny)
+            ys = [max(_rows_max(y_of(x)), tiny) for _, y_of in outputs]
+            bound = max([S * rmax / xs] + [s * rmax / y for s, y in zip(SM, ys)])
+        if bound <= tol.PROPAGATE_RTOL:
+            return x, ""
+        if bound <= tol.PROPAGATE_GUARD:
+            zero = np.zeros_like(x0)
+            for it in (1, 2):
+                delta = _schur_filter(TZ, r, zero)
+                est = max([_rows_max(delta) / xs] + [_rows_max(y_of(delta) - y_of(np.zeros_like(delta))) / y
+                                                     for (_, y_of), y in zip(outputs, ys)])
+                x = x + delta
+                if est <= tol.PROPAGATE_RTOL:
+                    return x, (f"{it} refinement step{'s' if it > 1 else ''} (a priori bound {bound:.1e}, estimated "
+                               f"error {est:.1e})")
+                r = residual(x)
+        x = np.empty_like(x)
+        x[0] = x0
+        for k in range(K):
+            x[k + 1] = phi @ x[k] + drive[k]
+    return x, f"step by step (Schur/lfilter a priori error bound {bound:.1e})"
+
+
+def propagate(phi, drive, x0, *, outputs=()) -> np.ndarray:
+    """States of :math:`x_{k+1} = \\varphi x_k + d_k`, k = 0 … K−1, for the rows :math:`d_k` of ``drive``: an
+    array of shape (K + 1, n), within ``PROPAGATE_RTOL``·max_k‖x_k‖ of the step-by-step recursion.
+
+    The fast complex-Schur/lfilter pass with its error bounded from the one-step residual, refined, or replaced
+    by the plain loop where the bound fails (a strongly non-normal φ): see :func:`propagate_bounded`, which also
+    says how the states were obtained, for what exactly is guaranteed.
+
+    Raises
+    ------
+    ShapeError, NotRealError, NotFiniteError, NumericalError
+        As :func:`propagate_bounded`.
+    """
+    return propagate_bounded(phi, drive, x0, outputs=outputs)[0]
 
 
 def _check_problem(problem, tracker) -> None:
@@ -207,6 +383,15 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
     (:math:`r_{K+1} := r_K`), and ``Trajectory.held_samples`` records that (1 for ``preview``, 0 for
     ``extrapolation``, which only ever uses :math:`r_k, r_{k+1}`).
 
+    Accuracy
+    --------
+    Without an estimator the closed loop :math:`x_{k+1} = \\varphi x_k + B\\,ff_k` is propagated by
+    :func:`propagate_bounded`: the states are within ``PROPAGATE_RTOL``·max_k‖x_k‖ and the tracked outputs
+    C_r x_k within ``PROPAGATE_RTOL``·max_k‖C_r x_k‖ of the step-by-step recursion (a bound from the one-step
+    residual, a refinement estimate, or the step-by-step loop itself where neither holds, e.g. a strongly
+    non-normal φ); the inputs follow, ‖δu_k‖ <= ‖K_x‖‖δx_k‖. ``Trajectory.propagation`` says which.
+    With an estimator the loop is evaluated step by step.
+
     Estimation
     ----------
     With ``estimator`` the law uses :math:`\\hat x_k` of (24) instead of :math:`x_k`.
@@ -252,7 +437,11 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
     with np.errstate(over="ignore", invalid="ignore"):
         if estimator is None:
             phi = tracker.phi if plant is problem else Ap - Bp @ Kx
-            x[:] = propagate(phi, ff @ Bp.T, x0)
+            Crp = plant.Cr
+            # the states to PROPAGATE_RTOL·max‖x_k‖ and the tracked outputs C_r x_k to PROPAGATE_RTOL·max‖C_r x_k‖
+            # (the inputs follow: ‖δu_k‖ <= ‖K_x‖·‖δx_k‖; held to max‖u_k‖ they would need more than double precision
+            # gives any method where u ≪ ‖K_x‖‖x‖, e.g. the quadrotor on a ramp)
+            x[:], how = propagate_bounded(phi, ff @ Bp.T, x0, outputs=((Crp, lambda x_: x_ @ Crp.T),))
             u[:] = -x[:K] @ Kx.T + ff
         else:
             Cm = _check_estimator(problem, plant, estimator)
@@ -263,6 +452,7 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
             use_v = noise and estimator.V is not None
             w = _noise(rng, "W", estimator.W, K) if use_w else np.zeros((K, n))
             vn = _noise(rng, "V", estimator.V, K + 1) if use_v else np.zeros((K + 1, p))
+            how = "step by step"
             xhat = np.empty((K + 1, n))
             y = np.empty((K + 1, p))
             xbar = np.zeros(n) if xhat0 is None else v.as_array("xhat0", xhat0, ndim=1)
@@ -280,4 +470,4 @@ def simulate(problem: TrackingProblem, tracker: Tracker, reference, x0, *, law: 
         e = y_r - ref
     _check_finite(K, x=x, u=u, xhat=xhat, y=y, y_r=y_r, e=e)
     return Trajectory(x=x, u=u, y_r=y_r, e=e, reference=ref, law=law, dt=problem.dt,
-                      held_samples=held, xhat=xhat, y=y, plant_mismatch=plant is not problem)
+                      held_samples=held, xhat=xhat, y=y, plant_mismatch=plant is not problem, propagation=how)

@@ -169,15 +169,16 @@ FH_AGREEMENT_RTOL = 1e-12
 #: (measured by how far the exact recursion itself is from the independent KKT solve, d_KKT). "auto" vs "exact" is
 #: then held to max(FH_AGREEMENT_RTOL, FH_ROUNDING_FACTOR·max(cond(G)·EPS, d_KKT))
 FH_ROUNDING_FACTOR = 10.0
-#: the time-invariant filters of finite_horizon (simulation.propagate, Schur + lfilter) are accepted when the error
-#: bound max_k‖e_k‖ <= Σ_j‖φ^j‖·max_k‖r_k‖ from their residual r_k = φx_k + d_k − x_{k+1} is at most this times
-#: max_k‖x_k‖, and the same for the quantity they feed (v = G⁻¹BᵀSR, u = −Kx + v); the Schur basis of a strongly
-#: non-normal φ can leave a 1e-9 error: then the result is refined by propagating the residual, or computed step
-#: by step. Equal to FH_AGREEMENT_RTOL
-FH_FILTER_RTOL = 1e-12
-#: where that a priori bound is above FH_FILTER_RTOL but below this (propagate certainly accurate to far better
+#: simulation.propagate (Schur + lfilter: the closed loop of simulate, the time-invariant filters of finite_horizon)
+#: is accepted when the error bound max_k‖e_k‖ <= Σ_j‖φ^j‖·max_k‖r_k‖ from its residual r_k = φx_k + d_k − x_{k+1}
+#: is at most this times max_k‖x_k‖, and the same for the quantities the states feed (simulate: C_r x;
+#: finite_horizon: v = G⁻¹BᵀSR, u = −Kx + v); the Schur basis of a strongly non-normal φ can leave a 1e-8 … 1e-3
+#: error: then the result is refined by propagating the residual, or computed step by step. Equal to
+#: FH_AGREEMENT_RTOL
+PROPAGATE_RTOL = 1e-12
+#: where that a priori bound is above PROPAGATE_RTOL but below this (propagate certainly accurate to far better
 #: than 100 %), one or two refinement corrections are computed and their size is used as the error estimate
-FH_FILTER_GUARD = 1e-6
+PROPAGATE_GUARD = 1e-6
 
 #: the smallest positive normal double: a floor for denominators and log-plot values (never a tolerance)
 TINY = float(np.finfo(float).tiny)

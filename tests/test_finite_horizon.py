@@ -338,7 +338,7 @@ def test_strongly_non_normal_closed_loop_filters_are_error_bounded():
     (Σ‖φ^j‖·max‖residual‖) rejects that; the refined / step-by-step result equals method="exact" and the KKT
     solve to FH_AGREEMENT_RTOL."""
     from lqt_verify import TrackingProblem
-    from lqt_verify.simulation import propagate
+    from lqt_verify.simulation import _complex_schur, _schur_filter
 
     A = [[2.991309728008042, -4.765564079557985e-05, 1.0764071746485264, 7.26062977635042e-06, -0.00021592447054397785],
          [68026.56756768184, -0.5482413798991277, 20206.257690738516, 0.268153348640089, -4.441803953657956],
@@ -363,7 +363,7 @@ def test_strongly_non_normal_closed_loop_filters_are_error_bounded():
     assert fast.method == "converged" and kc > 0
     # the unchecked Schur/lfilter propagation of the constant-gain closed loop is off by far more than round-off
     phi = p.A - p.B @ fast.Kx[0]
-    raw = propagate(phi, fast.v[:kc] @ p.B.T, x0)
+    raw = _schur_filter(_complex_schur(phi), fast.v[:kc] @ p.B.T, x0)  # the fast pass alone, no error control
     d_raw = tol.rel_diff(raw, exact.x[:kc + 1])
     assert "refinement" in fast.note or "step by step (Schur" in fast.note, fast.note
     x, u, _ = kkt_solution(p, ref, x0)

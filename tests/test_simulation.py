@@ -333,3 +333,118 @@ def test_directly_built_estimator_is_validated_and_checked_in_simulate():
         simulate(p, t, constant(11, [1.0]), np.zeros(2), estimator=bad)
     good = Estimator(C=[[1.0, 0.0]], L=[[0.5], [1.0]])
     assert not good.L.flags.writeable and good.kind == "given"
+
+
+# ------------------------------------------------------------------ the referee's strongly non-normal closed loops
+#: two random systems (tests/test_verdict_fairness._random_variant, stream default_rng(5), systems 14 and 29:
+#: n = 5, m = 2, r = 1, Q1 = 0, Q2 = 1, R = ρ·I) put in other state units x' = S x; the design is unchanged
+#: (K_x' S = K_x) but φ' = S φ S⁻¹ is strongly non-normal (‖φ'‖ = 2.3e4 and 2.9e7) and the complex Schur pass
+#: alone was 7.8e-8 and 2.0e-3 off the recursion: Theorems 1 and 2 were "refuted", ramp_error an "error"
+_NON_NORMAL_UNITS = {
+    "rand14": dict(
+        A=[[-0.9064394197535955, 0.07620801139331235, 0.11607868076158906, -0.8839329002042736, -0.466510493876875],
+           [-0.3327777883529385, -0.011628651141700242, 0.10917788253785785, 0.5034699211650234, 0.6102032822238992],
+           [0.47782738403060715, 0.599949798039172, -0.5216374019181289, -0.2479762558916487, 0.5114378506277442],
+           [0.12909315889730905, 0.008372607122884717, -0.8850304139305276, -0.8314787143400102, 0.3268636865630631],
+           [0.15275760770491845, -0.13240099458738436, -0.18468657310649866, -0.7719365619697511, 0.16601245703371403]],
+        B=[[1.034420799017549, 1.6421709791918642], [0.04913795013614401, -0.20419668212000805],
+           [-1.0959970457174089, 1.2232436651983958], [1.706855529223571, -0.6131700061123667],
+           [0.2907587696302524, 0.0906701056389038]],
+        Cr=[[-0.5738273234080787, -2.4974495618193604, -0.3659991054773752, 0.6074441438068976, -1.4433020292385828]],
+        R=0.00040115521459674987, x0=[0.0, 0.0, 0.0, 0.0, 0.0], r=[-0.07880625474327216],
+        S=[0.0010336551518336384, 0.0001229364199445288, 4.973446754664171, 7.66570337722842, 0.0014166750060938943]),
+    "rand29": dict(
+        A=[[0.7308809538816254, -0.841833907384796, -0.5022668966165219, -0.3157542742528468, -0.3125574853709097],
+           [-0.3333840052759245, -0.08883182384491163, -0.3075166349929531, -0.015463054820900666, 0.2726400814712119],
+           [0.02091747715805509, 0.0669852615813868, -0.4104337012755859, -0.5001859658120125, -0.12429779672293946],
+           [0.41866117328029856, 0.17306461470743217, 0.4897934410655376, 0.4477260622136998, 0.5054274676669152],
+           [-0.35476596953631745, 0.5565774890953769, 0.34229060617925666, 0.9289881716574642, 0.26730408879153766]],
+        B=[[-0.11743286337696804, 0.17548744807282013], [-1.632543838515133, -0.23683799547810405],
+           [-0.026065851441439677, 0.9965258559492283], [-0.6405432368331196, 0.1437100921437122],
+           [1.8275507855535846, -0.5140311166847379]],
+        Cr=[[0.8498762932426861, -0.5180672939794508, -0.08717534649858108, 0.4699875643988187, 0.889212343207782]],
+        R=0.19658702755543417,
+        x0=[-1.0020981000920175, 1.5188613500782844, 0.19799013117097164, 0.8002609201548928, 0.9185786652024484],
+        r=[0.764309322764115],
+        S=[8.878108301075345, 0.00011418962433568973, 4197.909975101162, 10.12853050659437, 55.9009064250814]),
+}
+
+
+def _in_other_units(name):
+    """(problem, x0, r∞) of the system in state units x' = S x: A' = S A S⁻¹, B' = S B, C_r' = C_r S⁻¹."""
+    from lqt_verify import TrackingProblem
+
+    d = _NON_NORMAL_UNITS[name]
+    S = np.asarray(d["S"])
+    A, B, Cr = (np.asarray(d[k]) for k in ("A", "B", "Cr"))
+    p = TrackingProblem(S[:, None] * A / S[None, :], S[:, None] * B, Cr / S[None, :], Q1=np.zeros(5), Q2=[1.0],
+                        R=d["R"] * np.ones(2), name=f"{name}-in-other-units")
+    return p, S * np.asarray(d["x0"]), np.asarray(d["r"])
+
+
+def _step_loop(p, tr, ref, x0, dtype=float):
+    """Law (15) step by step as written, r_(K+1) := r_K held: u_k = −K_x x_k + K_Q r_(k+1) − K_S r_(k+2)."""
+    A, B, Kx, KQ, KS = (np.asarray(M, dtype=dtype) for M in (p.A, p.B, tr.Kx, tr.KQ, tr.KS))
+    ext = np.vstack([ref, ref[-1:]]).astype(dtype)
+    K = ref.shape[0] - 1
+    x = np.empty((K + 1, p.n), dtype=dtype)
+    x[0] = np.asarray(x0, dtype=dtype)
+    for k in range(K):
+        u = -Kx @ x[k] + KQ @ ext[k + 1] - KS @ ext[k + 2]
+        x[k + 1] = A @ x[k] + B @ u
+    return x
+
+
+def _rel(a, b):
+    """max_k ‖a_k − b_k‖ / max_k ‖b_k‖."""
+    return float(np.max(np.linalg.norm(a - b, axis=1)) / np.max(np.linalg.norm(b, axis=1)))
+
+
+@pytest.mark.parametrize("name, kind", [("rand14", "constant"), ("rand29", "ramp")])
+def test_simulate_equals_the_step_loop_on_strongly_non_normal_closed_loops(name, kind):
+    """The referee's examples: the fast complex-Schur/lfilter pass alone is far off the recursion (> 1e-9), the
+    error-bounded simulate() equals the plain loop written out here to 1e-12 relative (and the loop equals a
+    long-double loop to 1e-13: it is the recursion to round-off)."""
+    from lqt_verify.simulation import _complex_schur, _schur_filter
+
+    p, x0, r = _in_other_units(name)
+    tr = design(p)
+    K = 2000
+    ref = constant(K + 1, r) if kind == "constant" else ramp(K + 1, np.ones(p.r) / K)
+    loop = _step_loop(p, tr, ref, x0)
+    exact = _step_loop(p, tr, ref, x0, dtype=np.longdouble).astype(float)
+    traj = simulate(p, tr, ref, x0, law="preview")
+    fast = _schur_filter(_complex_schur(tr.phi), tr.feedforward(ref, law="preview", held=True) @ p.B.T, x0)
+    d = {"fast pass alone vs loop": _rel(fast, loop), "simulate vs loop": _rel(traj.x, loop),
+         "loop vs long double": _rel(loop, exact), "simulate vs long double": _rel(traj.x, exact)}
+    print(f"{name} ({kind}, ‖φ‖ = {np.linalg.norm(tr.phi, 2):.2g}): "
+          + ", ".join(f"{k} {v:.1e}" for k, v in d.items()) + f"; propagation: {traj.propagation}")
+    assert d["fast pass alone vs loop"] > 1e-9  # the case is hard: an unchecked pass would fail below
+    assert traj.propagation  # refined or step by step, and says so
+    assert d["simulate vs loop"] <= 1e-12
+    assert d["loop vs long double"] <= 1e-13
+    # the inputs and outputs of the law follow from the states
+    assert_allclose(traj.u, -loop[:-1] @ tr.Kx.T + tr.feedforward(ref, law="preview", held=True),
+                    rtol=0, atol=1e-12 * np.abs(traj.u).max() * max(1.0, np.linalg.norm(tr.Kx, 2)
+                                                                        * np.abs(loop).max() / np.abs(traj.u).max()))
+
+
+@pytest.mark.parametrize("name", ["rand14", "rand29"])
+def test_theorems_1_and_2_are_not_refuted_by_our_simulation(name):
+    """On the same systems Theorem 1 (x_k → x∞ by (19)–(21)), Theorem 2 (zero steady-state error, r = 1 ≤ m = 2)
+    and the bounded ramp error hold (the systems are the unscaled ones in other units): with an accurate
+    simulation the checks confirm them; before, the Schur pass's 1e-8 … 1e-3 error refuted Theorems 1, 2."""
+    from lqt_verify.checks import run_check
+    from lqt_verify.models import Variant
+    from lqt_verify.references import sinusoid, step
+    from lqt_verify.results import CONFIRMED
+
+    p, x0, r = _in_other_units(name)
+    K = 200
+    refs = {"ramp": ramp(K + 1, np.ones(p.r) / K), "step": step(K + 1, np.ones(p.r), start=10),
+            "sin": sinusoid(K + 1, np.ones(p.r), period=100, r=p.r)}
+    v = Variant(name=p.name, description="random, states in other units", source="constructed in this test",
+                problem=p, x0=x0, r_const=r, horizon=K, references=refs)
+    for cid in ("thm1_stability", "thm2_zero_error", "ramp_error"):
+        res = run_check(cid, v)
+        assert res.verdict == CONFIRMED, f"{cid}: {res.verdict}: {res.reason}"
