@@ -120,9 +120,29 @@ def as_weight(name: str, value, size: int, *, definite: bool) -> np.ndarray:
     lo = float(eig[0])
     top = max(float(np.max(np.abs(eig))), np.finfo(float).tiny)
     if definite:
-        if lo <= tol.PSD_RTOL * top:
+        # definiteness, not conditioning: Cholesky of the equilibrated E·M·E, E = diag(M)^-½ (unit diagonal), so
+        # that R = diag(1, 1e-10) passes (cond 1e10, issue 10); only a failed factorization or a smallest
+        # eigenvalue of E·M·E at round-off, ≤ size·eps·‖E·M·E‖₂, means "not positive definite"
+        dg = np.diag(arr)
+        ok = bool(np.all(dg > 0) and np.all(np.isfinite(dg)))
+        lo_eq = float("nan")
+        if ok:
+            e = 1.0 / np.sqrt(dg)
+            Me = arr * e[:, None] * e[None, :]
+            try:
+                np.linalg.cholesky(Me)
+                w = np.linalg.eigvalsh(0.5 * (Me + Me.T))
+                lo_eq = float(w[0])
+                ok = lo_eq > size * tol.EPS * max(float(w[-1]), 1.0)
+            except np.linalg.LinAlgError:
+                ok = False
+        if not ok:
             raise NotDefiniteError(f"{name}: expected a positive definite matrix, found smallest eigenvalue "
-                                   f"{lo:.3g} (largest |eigenvalue| {top:.3g})")
+                                   f"{lo:.3g} (largest |eigenvalue| {top:.3g}"
+                                   + (f"; smallest eigenvalue of the equilibrated diag^-½·{name}·diag^-½ {lo_eq:.3g}"
+                                      if np.isfinite(lo_eq) else
+                                      "; Cholesky of the equilibrated matrix failed" if np.all(dg > 0) else
+                                      f"; a diagonal entry of {name} is ≤ 0") + ")")
     elif lo < -tol.PSD_RTOL * top:
         raise NotDefiniteError(f"{name}: expected a positive semidefinite matrix, found smallest eigenvalue "
                                f"{lo:.3g} (largest |eigenvalue| {top:.3g})")
