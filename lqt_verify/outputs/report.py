@@ -237,19 +237,27 @@ def _design_section(ev) -> dict:
             reg = ev.regulator
             out["phi"] = reg.phi
             res = dare_residual(p.A, p.B, p.Q, p.R, reg.P)
+            rtol = reg.dare.residual_tol if reg.dare is not None else tol.DARE_RESIDUAL_RTOL
             rho = reg.spectral_radius
             out["certificates"] = [
-                {"name": "relative DARE residual (9)", "value": res, "relation": "≤",
-                 "tolerance": tol.DARE_RESIDUAL_RTOL, "passed": res <= tol.DARE_RESIDUAL_RTOL},
+                {"name": "relative DARE residual (9), balanced", "value": res, "relation": "≤",
+                 "tolerance": rtol, "passed": res <= rtol},
                 {"name": "spectral radius ρ(A − B Kx)", "value": rho, "relation": "<",
                  "tolerance": 1 - tol.STABILITY_MARGIN, "passed": rho < 1 - tol.STABILITY_MARGIN}]
             out["gains"] = [("Kx (9)", _matrix_text(reg.Kx), reg.Kx.shape), ("P (9)", _matrix_text(reg.P), reg.P.shape)]
         return out
     tracker = ev.tracker
     c = tracker.certificates
+    # the DARE residual against the tolerance the design applied (scaled by cond(R + BᵀPB)), and its provenance
+    rtol = c.dare_residual_tol if np.isfinite(c.dare_residual_tol) else tol.DARE_RESIDUAL_RTOL
+    cross = bool(c.dare_cross_check <= c.dare_cross_check_tol) if np.isfinite(c.dare_cross_check) else None
     certs = [
-        ("relative DARE residual (9)", c.dare_residual, "≤", tol.DARE_RESIDUAL_RTOL,
-         c.dare_residual <= tol.DARE_RESIDUAL_RTOL),
+        ("relative DARE residual (9), balanced", c.dare_residual, "≤", rtol, c.dare_residual <= rtol),
+        ("DARE solver (Newton refinement steps)", f"{c.dare_solver or '?'} ({c.dare_refinement_steps})", "", None,
+         None),
+        ("‖P − P_other‖/‖P‖, second DARE solver" + ("" if cross is not None else " (did not run: one solver only)"),
+         c.dare_cross_check, "≤" if cross is not None else "", c.dare_cross_check_tol if cross is not None else None,
+         cross),
         ("spectral radius ρ(A − B Kx)", c.spectral_radius, "<", 1 - tol.STABILITY_MARGIN,
          c.spectral_radius < 1 - tol.STABILITY_MARGIN),
         ("smallest eigenvalue of P", c.min_eig_P, "≥", 0.0, c.min_eig_P >= 0),
