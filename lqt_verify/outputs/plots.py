@@ -247,7 +247,7 @@ def tracking_plot(trajectories: Mapping[str, object], *, title: str, output_labe
             ax.tick_params(labelsize=FONT_LABEL - 1)
             ax.set_xlim(lo, hi)
             ax.yaxis.set_major_locator(MaxNLocator(nbins=3))  # few ticks: tick objects dominate the cost
-    axes[0, 0].xaxis.set_major_locator(MaxNLocator(nbins=6))
+    axes[0, 0].xaxis.set_major_locator(MaxNLocator(nbins=4))
     axes[nr - 1, 0].set_xlabel(time_label, fontsize=FONT_LABEL)
     axes[nm - 1, 1].set_xlabel(time_label, fontsize=FONT_LABEL)
     axes[nm - 1, 1].xaxis.set_tick_params(labelbottom=True)
