@@ -42,7 +42,8 @@ class PartialDesign:
 
     @property
     def F_scale(self) -> float:
-        """‖C_r‖·‖(I − φ)^-1 B‖: the size F would have without cancellation (reference of the rank test)"""
+        """‖|C_r|·|(I − φ)^-1|·|B|‖₂ (entrywise absolute values, :attr:`lqt_verify.design.Regulator.F_scale`): the size
+        F would have without cancellation (reference of the rank test); invariant under a change of state units"""
         return self.regulator.F_scale
 
     def rank_F(self) -> tuple[int, np.ndarray, float]:

@@ -202,7 +202,7 @@ def thm2_zero_error(variant, res, d):
         rank, s, thresh = d.rank_F()
         U = np.linalg.svd(d.F)[0][:, :rank]  # orthonormal basis of the numerical range of F
         dist = float(np.linalg.norm(r_inf - U @ (U.T @ r_inf)) / max(np.linalg.norm(r_inf), tol.TINY))
-        res.measure("σ_min(F) / (‖C_r‖·‖(I − φ)^-1 B‖)", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">")
+        res.measure("σ_min(F) / ‖|C_r|·|(I − φ)^-1|·|B|‖₂", s[-1] / d.F_scale, tol.RANK_RTOL * max(d.F.shape), ">")
         m_dist = res.measure("distance of r∞ from range(F), relative", dist, tol.STEADY_STATE_RTOL,
                              note="any feedforward gives C_r x∞ = F M r∞ ∈ range(F): this is the smallest "
                                   "achievable error")
