@@ -195,6 +195,13 @@ def literal_cost_condition(problem: TrackingProblem, tracker: Tracker, r_inf) ->
     per-step cost of the best steady state and predicts the slope of J_c(N) vs N (turnpike:
     an optimal long trajectory goes there, stays, and returns to x∞). :math:`Z^T H Z` is positive
     definite because R > 0 and :math:`(Q^{1/2}, A)` has no unobservable mode at z = 1.
+
+    **Units.** Z, the descent and λ are computed in the balanced coordinates of
+    :func:`~lqt_verify.design.balanced_dare`, and the decision ``bounded`` is made on the unit-invariant
+    ``residual`` = :math:`\\sqrt{|\\text{descent}| / C}`, :math:`C = \\tfrac12(x_\\infty^TQx_\\infty +
+    \\tilde x_\\infty^TQ\\tilde x_\\infty + u_\\infty^TRu_\\infty)` (a gain per step against the cost scale): a
+    change of state units changes neither (measured: the former least-squares residual relative to
+    ‖Q‖·‖x∞‖ moved by up to 9 decades between exactly equivalent models).
     """
     n = problem.n
     r_inf = as_vector("r_inf", r_inf, problem.r)
