@@ -372,8 +372,7 @@ def test_check_from_python_has_the_model_file_defaults():
 
     p = TrackingProblem(A=_MINIMAL["A"], B=_MINIMAL["B"], Cr=_MINIMAL["Cr"], Q1=[0, 1], Q2=[10], R=[0.1], dt=0.1)
     res = lqt_verify.check(p, only=["thm2_zero_error", "rank_F"])
-    assert isinstance(res, Results) and [r.id for r in res] == ["rank_F", "thm2_zero_error"] or \
-        {r.id for r in res} == {"rank_F", "thm2_zero_error"}
+    assert isinstance(res, Results) and {r.id for r in res} == {"rank_F", "thm2_zero_error"}
     assert all(r.verdict == CONFIRMED for r in res)
     html = res._repr_html_()
     assert html.count("<tr>") == 3 and "thm2_zero_error" in html
