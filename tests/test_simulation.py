@@ -448,3 +448,29 @@ def test_theorems_1_and_2_are_not_refuted_by_our_simulation(name):
     for cid in ("thm1_stability", "thm2_zero_error", "ramp_error"):
         res = run_check(cid, v)
         assert res.verdict == CONFIRMED, f"{cid}: {res.verdict}: {res.reason}"
+
+
+@pytest.mark.parametrize("name", ["rand14", "rand29"])
+def test_a_wrong_simulation_is_our_error_not_a_refutation(name, monkeypatch):
+    """With the unchecked Schur pass put back (the 1e-8 … 1e-3 error the referee found), Theorems 1 and 2 and the
+    ramp error are not refuted by it: the simulation disagrees with the closed form (19)–(21), an `error`."""
+    from lqt_verify import simulation
+    from lqt_verify.checks import run_check
+    from lqt_verify.models import Variant
+    from lqt_verify.results import CONFIRMED, ERROR
+
+    def unchecked(phi, drive, x0, *, outputs=()):
+        return simulation._schur_filter(simulation._complex_schur(phi), drive, x0), ""
+
+    monkeypatch.setattr(simulation, "propagate_bounded", unchecked)
+    p, x0, r = _in_other_units(name)
+    K = 200
+    v = Variant(name=p.name, description="random, states in other units", source="constructed in this test",
+                problem=p, x0=x0, r_const=r, horizon=K, references={"ramp": ramp(K + 1, np.ones(p.r) / K)})
+    verdicts = {cid: run_check(cid, v) for cid in ("thm1_stability", "thm2_zero_error", "ramp_error")}
+    print({cid: (res.verdict, res.reason[:120]) for cid, res in verdicts.items()})
+    assert all(res.verdict in (CONFIRMED, ERROR) for res in verdicts.values())
+    assert any(res.verdict == ERROR for res in verdicts.values())  # the wrong simulation is caught somewhere
+    for res in verdicts.values():
+        if res.verdict == ERROR:
+            assert "closed" in res.reason and "simulation" in res.reason, res.reason

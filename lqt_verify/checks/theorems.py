@@ -114,6 +114,7 @@ def thm1_stability(variant, res, tr):
     pred[0] = d0
     for k in range(K):
         pred[k + 1] = tr.phi @ pred[k]
+    agree = []
     for law in LAWS:
         traj = variant.simulate(ref, law=law)
         dev = traj.x - x_inf
@@ -122,9 +123,10 @@ def thm1_stability(variant, res, tr):
         # round-off in both computations is relative to the largest state they pass through: a non-normal φ can
         # amplify x_0 − x∞ by orders of magnitude before it decays
         peak = sc + float(np.max(np.linalg.norm(pred, axis=1)))
-        res.measure(f"[{law}] max_k ‖x_k − x∞ − φ^k(x_0 − x∞)‖ / (scale + max_k ‖φ^k(x_0 − x∞)‖)",
-                    np.max(np.linalg.norm(dev - pred, axis=1)) / peak,
-                    tol.STEADY_STATE_RTOL, note="(19)–(21) in closed form vs simulation")
+        agree.append(res.measure(f"[{law}] max_k ‖x_k − x∞ − φ^k(x_0 − x∞)‖ / (scale + max_k ‖φ^k(x_0 − x∞)‖)",
+                                 np.max(np.linalg.norm(dev - pred, axis=1)) / peak, tol.STEADY_STATE_RTOL,
+                                 note="(19)–(21) in closed form vs simulation (a disagreement is a numerical "
+                                      "problem of ours: verdict error, not refuted)"))
         res.measure(f"[{law}] sup_k ‖x_k‖", float(np.max(np.linalg.norm(traj.x, axis=1))), relation="info",
                     note="bounded: graded through the closed form above, whose terms are bounded by ‖φ^k‖")
         res.measure(f"[{law}] ‖x_K − x∞‖ / scale at K = {K}", errn[-1] / sc, tol.STEADY_STATE_RTOL)
@@ -145,6 +147,12 @@ def thm1_stability(variant, res, tr):
     phin = np.linalg.matrix_power(tr.phi, p.n)
     res.measure("‖φ^n‖₂ (zero iff φ nilpotent, as the proof says)", float(np.linalg.norm(phin, 2)), relation="info",
                 note="the proof calls φ nilpotent; what holds is ρ(φ) < 1 (see check phi_nilpotent)")
+    if any(m.passed is False for m in agree):
+        res.verdict = ERROR
+        res.reason = ("the simulation and the closed form (19)–(21) disagree: a numerical problem of ours, not "
+                      "evidence against Theorem 1: failed " + ", ".join(f"{m.name} = {m.value:.3g}"
+                                                                      for m in agree if m.passed is False))
+        return res
     return _verdict_from_measurements(res, "Theorem 1 failed")
 
 
@@ -241,11 +249,28 @@ def thm2_zero_error(variant, res, d):
         # (23) with an explicit normal-equation solve, independent of the lstsq used for M
         e_pred = F @ np.linalg.solve(F.T @ F, F.T @ r_inf) - r_inf
         res.measure("‖e∞ of (23)‖ / ‖r∞‖ (tracking impossible)", np.linalg.norm(e_pred) / sc, relation="info")
+    # e_K in closed form, (19): C_r(x∞ + φ^K(x_0 − x∞)) − r∞ (φ^K d0 by K products φ·v, as Theorem 1's check)
+    dK = d0.copy()
+    for _ in range(K):
+        dK = tr.phi @ dK
+    e_closed = p.Cr @ (x_inf + dK) - r_inf
+    # the same tolerance as the claim below: a simulation error that could fail the claim is caught here first
+    t_claim = tol.STEADY_STATE_RTOL * max(1.0, tr.certificates.cond_F)
+    agree = []
     for law in LAWS:
         traj = variant.simulate(ref, law=law, tracker=tr)
-        res.measure(f"[{law}] ‖e_K − e∞‖/‖r∞‖ at K = {K}", np.linalg.norm(traj.e[-1] - e_pred) / sc,
-                    tol.STEADY_STATE_RTOL * max(1.0, tr.certificates.cond_F),
+        agree.append(res.measure(f"[{law}] ‖e_K − (C_r(x∞ + φ^K(x_0 − x∞)) − r∞)‖/‖r∞‖ at K = {K}",
+                                 float(np.linalg.norm(traj.e[-1] - e_closed)) / sc, t_claim,
+                                 note="closed form (19) vs simulation (a disagreement is a numerical problem of "
+                                      "ours: verdict error, not refuted)"))
+        res.measure(f"[{law}] ‖e_K − e∞‖/‖r∞‖ at K = {K}", np.linalg.norm(traj.e[-1] - e_pred) / sc, t_claim,
                     note="e∞ = 0 (r ≤ m) or (23) (r > m)")
+    if any(m.passed is False for m in agree):
+        res.verdict = ERROR
+        res.reason = ("the simulation and the closed form (19)–(21) disagree: a numerical problem of ours, not "
+                      "evidence against Theorem 2: failed " + ", ".join(f"{m.name} = {m.value:.3g}"
+                                                                      for m in agree if m.passed is False))
+        return res
     return _verdict_from_measurements(res, "Theorem 2 failed")
 
 
