@@ -119,8 +119,8 @@ def test_skipped_size_is_not_measured_even_if_predicted_to_fail(bench):
 
 def test_report_vs_checks_is_measured_and_graded(bench):
     """The issue-11 target 'report --all <= 2x the checks' is computed from per-model timings of one run."""
-    rep = bench.measure_report_vs_checks(["washout-zero-at-1", "dc-motor"], log=lambda *a, **k: None)
-    assert [r["model"] for r in rep["models"]] == ["washout-zero-at-1", "dc-motor"]
+    rep = bench.measure_report_vs_checks(["washout-zero-at-1", "washout-mimo"], log=lambda *a, **k: None)
+    assert [r["model"] for r in rep["models"]] == ["washout-zero-at-1", "washout-mimo"]
     assert all(r["checks"] > 0 and r["render"] > 0 for r in rep["models"])
     total = sum(r["load"] + r["checks"] + r["render"] for r in rep["models"]) + rep["index"]
     np.testing.assert_allclose(rep["report_all"], total, rtol=1e-12)

@@ -42,7 +42,9 @@ def test_paper_level_findings_are_apart_from_the_models_claims(tmp_path):
     for cid in paper:
         assert f'data-check="{cid}"' in plt and f'data-check="{cid}"' not in table
     # the index lists each paper-level finding once, not in the checks × models matrix, not in the totals
-    summary2 = write_report(ev, res, tmp_path, stem="di2")
+    import dataclasses
+
+    summary2 = dataclasses.replace(summary, name="di-copy", stem="di2", html="di2.html", json="di2.json")
     idx = render_index([summary, summary2])
     matrix = idx.split('id="matrix"', 1)[1].split("</table>", 1)[0]
     findings = idx.split('id="paper-level-table"', 1)[1].split("</table>", 1)[0]
