@@ -28,7 +28,6 @@ The counts (systems, typed errors by class, untyped, false rejections) are print
 from __future__ import annotations
 
 import collections
-import contextlib
 import os
 import time
 import warnings
@@ -238,46 +237,9 @@ def _report(out, seconds) -> str:
     return "\n".join(lines)
 
 
-@contextlib.contextmanager
-def single_blas_thread():
-    """Run with one OpenBLAS thread in every loaded OpenBLAS, then restore.
-
-    The campaign's matrices are at most 6 × 6, where BLAS threads are pure overhead; on a loaded 2-core
-    machine their busy-waiting was measured to make each small LAPACK call (e.g. the triangular solve
-    inside scipy's solve_discrete_are) take ~20 ms instead of ~20 µs (22 s instead of 5 s for 300 systems).
-    """
-    import ctypes
-
-    import scipy.linalg  # noqa: F401 — make sure scipy's OpenBLAS is loaded
-    import slycot  # noqa: F401
-
-    handles = []
-    try:
-        paths = sorted({line.split()[-1] for line in open("/proc/self/maps") if "openblas" in line.lower()
-                        and line.split()[-1].startswith("/")})
-    except OSError:
-        paths = []
-    for path in paths:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for suffix in ("64_", ""):
-            for prefix in ("scipy_openblas", "openblas"):
-                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
-                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
-                if get is not None and put is not None:
-                    handles.append((put, int(get())))
-                    put(1)
-                    break
-            else:
-                continue
-            break
-    try:
-        yield
-    finally:
-        for put, old in handles:
-            put(old)
+# one OpenBLAS thread in every loaded OpenBLAS while the campaign runs (6 × 6 matrices: threads are overhead;
+# on a loaded 2-core machine their busy-waiting made each small LAPACK call ~20 ms instead of ~20 µs)
+from lqt_verify.outputs.campaign import single_blas_thread  # noqa: E402
 
 
 @pytest.fixture(scope="module")

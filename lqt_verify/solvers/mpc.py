@@ -28,7 +28,7 @@ from ..design import Tracker
 from ..errors import InputError, ShapeError
 from ..problem import TrackingProblem
 from ..references import as_reference
-from .qp_common import cached_problem, psd_factor, solve_qp
+from .qp_common import cached_problem, solve_qp, state_tracking_qp
 
 __all__ = ["as_u_max", "clipped_simulation", "mpc_simulation", "constrained_preview_qp", "ConstrainedRun"]
 
@@ -80,15 +80,8 @@ def clipped_simulation(problem: TrackingProblem, tracker: Tracker, reference, x0
 
 
 def _build(problem: TrackingProblem, N: int, um: np.ndarray):
-    n, m = problem.n, problem.m
-    Lq, Lr = psd_factor(problem.Q), psd_factor(problem.R)
-    X = cp.Variable((N + 1, n), name="X")
-    U = cp.Variable((N, m), name="U")
-    x0 = cp.Parameter(n, name="x0")
-    XT = cp.Parameter((N + 1, n), name="xtilde")
-    obj = 0.5 * cp.sum_squares((X - XT) @ Lq) + 0.5 * cp.sum_squares(U @ Lr)
-    cons = [X[1:] == X[:-1] @ problem.A.T + U @ problem.B.T, X[0] == x0,
-            U <= np.tile(um, (N, 1)), U >= -np.tile(um, (N, 1))]
+    X, U, x0, XT, obj, cons = state_tracking_qp(problem, N)  # cost (5) and dynamics, as the full-preview QP
+    cons += [U <= np.tile(um, (N, 1)), U >= -np.tile(um, (N, 1))]
     return cp.Problem(cp.Minimize(obj), cons), X, U, x0, XT
 
 

@@ -19,22 +19,14 @@ from ..finite_horizon import finite_horizon
 from ..problem import TrackingProblem
 from ..references import as_reference, extrapolation_error
 from ..simulation import simulate
-from .qp_common import QPResult, cached_problem, psd_factor, solve_qp, u_scale, primal_residual
+from .qp_common import QPResult, cached_problem, primal_residual, solve_qp, state_tracking_qp, u_scale
 
 __all__ = ["full_preview_qp", "PreviewGap", "optimality_gap"]
 
 
 # ============================================================================ (c) full preview
 def _build_preview(problem: TrackingProblem, N: int):
-    n, m = problem.n, problem.m
-    A, B = problem.A, problem.B
-    Lq, Lr = psd_factor(problem.Q), psd_factor(problem.R)
-    X = cp.Variable((N + 1, n), name="X")
-    U = cp.Variable((N, m), name="U")
-    x0 = cp.Parameter(n, name="x0")
-    XT = cp.Parameter((N + 1, n), name="xtilde")
-    obj = 0.5 * cp.sum_squares((X - XT) @ Lq) + 0.5 * cp.sum_squares(U @ Lr)
-    cons = [X[1:] == X[:-1] @ A.T + U @ B.T, X[0] == x0]
+    X, U, x0, XT, obj, cons = state_tracking_qp(problem, N)
     return cp.Problem(cp.Minimize(obj), cons), X, U, x0, XT
 
 

@@ -27,7 +27,7 @@ from ..problem import TrackingProblem
 from .residuals import primal_residual
 
 __all__ = ["BACKEND", "QPResult", "clear_cache", "primal_residual", "cached_problem", "psd_factor", "solve_qp",
-           "u_scale", "param_rows", "stagewise", "symmetrized"]
+           "u_scale", "param_rows", "stagewise", "symmetrized", "state_tracking_qp"]
 
 BACKEND = "cvxpy-clarabel"
 _CACHE_SIZE = 32
@@ -144,3 +144,23 @@ def stagewise(problem: TrackingProblem, N: int):
 def symmetrized(M) -> np.ndarray:
     M = np.asarray(M, dtype=float)
     return 0.5 * (M + M.T)
+
+
+def state_tracking_qp(problem: TrackingProblem, N: int):
+    """The pieces of the finite-horizon state-tracking QP (5) that the full-preview and the MPC QPs share.
+
+    .. math:: \\min \\tfrac12 \\sum_{k \\le N} \\|L_Q^T(x_k - \\tilde x_k)\\|^2 + \\tfrac12 \\sum_{k<N} \\|L_R^T u_k\\|^2
+              \\quad \\text{s.t.} \\; x_{k+1} = A x_k + B u_k, \\; x_0 = a
+
+    Returns ``(X, U, x0, XT, objective, constraints)``: the variables (N + 1, n) and (N, m), the parameters
+    x_0 and x̃ (N + 1, n), the cost (5) with Q = L_Q L_Qᵀ, R = L_R L_Rᵀ, and the dynamics and initial state.
+    """
+    n, m = problem.n, problem.m
+    Lq, Lr = psd_factor(problem.Q), psd_factor(problem.R)
+    X = cp.Variable((N + 1, n), name="X")
+    U = cp.Variable((N, m), name="U")
+    x0 = cp.Parameter(n, name="x0")
+    XT = cp.Parameter((N + 1, n), name="xtilde")
+    obj = 0.5 * cp.sum_squares((X - XT) @ Lq) + 0.5 * cp.sum_squares(U @ Lr)
+    cons = [X[1:] == X[:-1] @ problem.A.T + U @ problem.B.T, X[0] == x0]
+    return X, U, x0, XT, obj, cons
