@@ -277,7 +277,7 @@ def _newton_refine(A, B, Q, R, P, *, max_steps: int):
     quadratically convergent from a stabilizing P. Steps are taken while the residual norm decreases
     and is above the evaluation floor. Returns ``(P, steps)``.
     """
-    Res, K, phi, _, floor = _residual_matrix(A, B, Q, R, P)
+    Res, _, phi, _, floor = _residual_matrix(A, B, Q, R, P)
     best = float(np.linalg.norm(Res))
     steps = 0
     for _ in range(max_steps):
@@ -293,13 +293,13 @@ def _newton_refine(A, B, Q, R, P, *, max_steps: int):
             break
         Pn = P + 0.5 * (X + X.T)
         try:
-            Rn, Kn, phin, _, floorn = _residual_matrix(A, B, Q, R, Pn)
+            Rn, _, phin, _, floorn = _residual_matrix(A, B, Q, R, Pn)
         except DAREError:
             break
         rn = float(np.linalg.norm(Rn))
         if not rn < best:
             break
-        P, Res, K, phi, floor, best = Pn, Rn, Kn, phin, floorn, rn
+        P, Res, phi, floor, best = Pn, Rn, phin, floorn, rn
         steps += 1
     return P, steps
 
@@ -1085,6 +1085,13 @@ def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None
     >>> t.case, bool(t.certificates.spectral_radius < 1), bool(np.allclose(t.F @ t.M, np.eye(1)))
     ('square', True, True)
     """
+    reg = _regulator_of(problem, regulator_stage)
+    M = steady_state_inverse(reg.F, case=problem.case, scale=reg.F_scale)
+    return _tracker(problem, reg, M)
+
+
+def _regulator_of(problem: TrackingProblem, regulator_stage: "Regulator | None") -> "Regulator":
+    """The regulator stage of ``problem`` (computed, or the one given, checked to be this problem's), with F."""
     reg = regulator(problem) if regulator_stage is None else regulator_stage
     if reg.problem is not problem:
         from .errors import InputError
@@ -1092,12 +1099,15 @@ def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None
         raise InputError("regulator_stage: expected the regulator of this problem, found one of another problem")
     if reg.steady_state_error is not None:
         raise reg.steady_state_error
+    return reg
+
+
+def _tracker(problem: TrackingProblem, reg: "Regulator", M: np.ndarray) -> Tracker:
+    """The tracker of (9)/(14) with K_S = K_Q − M and its certificates (the one place they are built)."""
     A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
-    P, Kx, KQ, I_minus_phi, F, F_scale = reg.P, reg.Kx, reg.KQ, reg.I_minus_phi, reg.F, reg.F_scale
-    M = steady_state_inverse(F, case=problem.case, scale=F_scale)
+    P, Kx, KQ, I_minus_phi, F = reg.P, reg.Kx, reg.KQ, reg.I_minus_phi, reg.F
     KS = feedforward_gain(KQ, M)
-    rank, s, _ = _rank_F(F, F_scale)
-    FM = F @ M
+    rank, s, _ = _rank_F(F, reg.F_scale)
     certs = Certificates(
         dare_residual=dare_residual(A, B, Q, R, P),
         spectral_radius=reg.spectral_radius,
@@ -1109,7 +1119,7 @@ def design(problem: TrackingProblem, *, regulator_stage: Regulator | None = None
         cond_I_minus_phi=float(np.linalg.cond(I_minus_phi)),
         cond_I_minus_phi_equilibrated=equilibrated_condition(I_minus_phi),
         det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
-        FM_minus_I=float(np.linalg.norm(FM - np.eye(problem.r), 2)),
+        FM_minus_I=float(np.linalg.norm(F @ M - np.eye(problem.r), 2)),
         **({} if reg.dare is None else dict(
             dare_solver=reg.dare.solver, dare_refinement_steps=reg.dare.refinement_steps,
             dare_residual_tol=reg.dare.residual_tol, dare_residual_unrefined=reg.dare.residual_unrefined,
@@ -1149,25 +1159,8 @@ def paper_pinv_tracker(problem: TrackingProblem, *, regulator_stage: Regulator |
 
     if problem.case != "under":
         raise InputError(f"problem: expected r < m (case 3 of (14), pinv), found r = {problem.r}, m = {problem.m}")
-    reg = regulator(problem) if regulator_stage is None else regulator_stage
-    if reg.problem is not problem:
-        raise InputError("regulator_stage: expected the regulator of this problem, found one of another problem")
-    if reg.steady_state_error is not None:
-        raise reg.steady_state_error
-    A, B, R, Q = problem.A, problem.B, problem.R, problem.Q
-    P, Kx, KQ, I_minus_phi, F = reg.P, reg.Kx, reg.KQ, reg.I_minus_phi, reg.F
-    rank, s, _ = _rank_F(F, reg.F_scale)
-    U, _, Vt = np.linalg.svd(F)
+    reg = _regulator_of(problem, regulator_stage)
+    rank, s, _ = _rank_F(reg.F, reg.F_scale)
+    U, _, Vt = np.linalg.svd(reg.F)
     M = Vt[:rank].T @ np.diag(1.0 / s[:rank]) @ U[:, :rank].T
-    KS = feedforward_gain(KQ, M)
-    certs = Certificates(
-        dare_residual=dare_residual(A, B, Q, R, P), spectral_radius=reg.spectral_radius,
-        min_eig_P=float(np.linalg.eigvalsh(P)[0]), rank_F=rank, expected_rank_F=min(problem.r, problem.m),
-        cond_F=float(s[0] / s[-1]) if s[-1] > 0 else float("inf"), singular_values_F=s,
-        cond_I_minus_phi=float(np.linalg.cond(I_minus_phi)),
-        cond_I_minus_phi_equilibrated=equilibrated_condition(I_minus_phi),
-        det_I_minus_phi=float(np.linalg.det(I_minus_phi)),
-        FM_minus_I=float(np.linalg.norm(F @ M - np.eye(problem.r), 2)))
-    for arr in (KS, M):
-        arr.setflags(write=False)
-    return Tracker(problem=problem, P=P, Kx=Kx, KQ=KQ, KS=KS, F=F, M=M, case=problem.case, certificates=certs)
+    return _tracker(problem, reg, M)
