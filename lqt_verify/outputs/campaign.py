@@ -928,10 +928,23 @@ def run_chunk_into_store(spec_data: dict, chunk: int, *, base_dir: str = ".", st
     return {"chunk": chunk, "systems": len(rows), "stored": False, "rows": rows}
 
 
-#: dask configuration of the embedded LocalCluster (:func:`local_cluster`): no statistical profiler (it samples
-#: the task thread's stack every 10 ms), slower system and memory monitors. Measured on this 2-core machine: an
-#: idle worker 2.6 % → 1.5 % of a core, a busy one's background CPU 7.9 % → 4.0 % of its task's CPU.
+#: dask configuration of the embedded LocalCluster (:func:`local_cluster`), measured on this 2-core machine with
+#: ``getrusage(RUSAGE_THREAD)`` of the task thread (150 systems, cheap checks; per system, against the same loop
+#: in a plain process: 38.9 ms wall, 360 minor page faults, 0 voluntary context switches):
+#:
+#: - ``admin.tick.interval`` 20 ms → 1 s: the event loop's tick woke 50 times a second and took the GIL from the
+#:   task thread (7.7 voluntary context switches per system): 51.5 → 38.3 ms per system;
+#: - ``nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_`` unset (dask's 65 536 makes glibc hand freed memory back
+#:   at once, so the next arrays fault their pages in again: 1 418 instead of 375 page faults per system, +25 %
+#:   in a plain process); dask writes it into ``os.environ`` of the process that starts the nannies, so every
+#:   process spawned afterwards inherits it — unset, nothing is written;
+#: - no statistical profiler (it samples the task thread's stack every 10 ms), slower system and memory monitors
+#:   (a busy worker's background CPU 7.9 % → 4.0 % of its task's CPU).
+#:
+#: Together: a lone worker's task thread spends what the plain loop spends (38.3 against 38.9 ms per system).
 ENGINE_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
                  "distributed.admin.system-monitor.interval": "2s",
                  "distributed.worker.memory.monitor-interval": "1s"}
 
@@ -1071,6 +1084,9 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
 CHUNK_DEADLINE_GRACE = 30.0
 #: seconds between two looks at the workers' executing tasks (the deadline watch)
 DEADLINE_POLL = 2.0
+#: seconds the client sleeps between two looks at the finished chunks (was 0.02: 50 wake-ups a second of the
+#: process that also runs the scheduler, on a machine whose every core runs a worker)
+CLIENT_NAP = 0.1
 
 
 def _executing(dask_worker) -> list[str]:
@@ -1160,8 +1176,8 @@ def _run_distributed(spec, store, todo, done, *, workers, scheduler, client, pro
         ac = as_completed(futs)
         while pending:
             finished = ac.next_batch(block=False)
-            if not finished:
-                time.sleep(0.02)
+            if not finished:  # the workers never wait on this loop (the scheduler hands out the chunks): a slow
+                time.sleep(CLIENT_NAP)  # poll leaves their cores alone and only delays the bookkeeping
             for fut in finished:
                 if fut not in pending:  # a chunk stopped by the deadline watch (cancelled): already recorded
                     continue
