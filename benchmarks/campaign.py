@@ -13,6 +13,17 @@ summaries written afterwards are timed apart, and the clusters are started and w
                2 × loop / pair seconds is the parallelism the machine gave two processes at that moment
 ``legacy1/2``  (``--legacy``) the engine as it was before the profile of issue 12's benchmark: default dask
                configuration, the rows sent back to the client, which writes the Parquet files
+
+What the profile found (``getrusage(RUSAGE_THREAD)`` of the task thread, per system, against the same loop in a
+plain process): with dask's defaults a lone worker's task thread spent 20–40 % more CPU on the same systems,
+because (1) the worker's event-loop tick (``distributed.admin.tick.interval``, 20 ms) took the GIL from it 50
+times a second (7.7 voluntary context switches per system instead of 0) and (2) the nanny's
+``MALLOC_TRIM_THRESHOLD_=65536`` turns off glibc's dynamic mmap threshold, so the arrays of every check fault
+their pages in anew (1 418 instead of 375 minor faults per system; +25 % in a plain process given the same
+variable). The nanny also writes that variable into ``os.environ`` of the process that starts the cluster, so
+the control ``pair`` spawned after it inherited it too (its "machine parallelism" of 1.6–1.8 was that).
+:data:`lqt_verify.outputs.campaign.ENGINE_CONFIG` sets the tick to 1 s and unsets the variable; each mode
+records the settings a worker ran with (``worker_settings``).
 =============  ==============================================================================================
 
 Every mode runs ``--rounds`` times, the order rotated from round to round (a burst of the other processes'
@@ -52,6 +63,17 @@ sys.path.insert(0, str(ROOT))
 
 from lqt_verify.outputs import campaign as cp  # noqa: E402
 
+
+
+#: this process's MALLOC_TRIM_THRESHOLD_ at start (a default dask nanny writes its own into os.environ)
+_START_TRIM = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def _restore_environ() -> None:
+    if _START_TRIM is None:
+        os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    else:
+        os.environ["MALLOC_TRIM_THRESHOLD_"] = _START_TRIM
 
 
 def _spec(systems: int, checks: str, costly_rate: float, chunk_size: int):
@@ -153,20 +175,24 @@ def _one_mode(mode: str, spec, d: Path, r: int, legacy: bool) -> dict:
         client.wait_for_workers(w)
         client.run(cp.warm_up)  # check modules, the store's writer
         client.run(cp.run_chunk, spec.data, 0)
+        settings = next(iter(client.run(cp.engine_settings).values()))  # what a worker runs with
         load = os.getloadavg()
         if legacy:
             t = _legacy_distributed(spec, client, d / f"{mode}{r}")
             rec = {"seconds": t, "systems_per_second": n / t, "loadavg": load}
             df = cp.read_store(d / f"{mode}{r}")
-            rec.update(task_wall_s=float(df["seconds"].sum()), task_cpu_s=float(df["cpu_seconds"].sum()))
+            rec.update(task_wall_s=float(df["seconds"].sum()), task_cpu_s=float(df["cpu_seconds"].sum()),
+                       worker_settings=settings)
             return rec
         s = cp.run_campaign(spec, d / f"{mode}{r}", client=client, progress=None)
         t = s["run"]["seconds"]
-        return dict({"seconds": t, "systems_per_second": n / t, "loadavg": load, "checks": s["checks"]},
-                    **_store_times(d / f"{mode}{r}", spec))
+        return dict({"seconds": t, "systems_per_second": n / t, "loadavg": load, "checks": s["checks"],
+                     "worker_settings": settings}, **_store_times(d / f"{mode}{r}", spec))
     finally:
         client.close()
         cluster.close()
+        if legacy:  # dask's default nanny wrote MALLOC_TRIM_THRESHOLD_ into os.environ: the later modes' children
+            _restore_environ()  # (mode pair) would inherit it
 
 
 def run(systems: int, checks: str, costly_rate: float, chunk_size: int, *, rounds: int = 3, legacy: bool = False,
@@ -211,7 +237,12 @@ def run(systems: int, checks: str, costly_rate: float, chunk_size: int, *, round
             out["modes"][mode]["outside_systems"] = float(np.median(
                 [1 - rd[mode]["task_wall_s"] / (w * rd[mode]["seconds"]) for rd in out["rounds_detail"]]))
     # ratios per round, then the median (the rounds' load differs; a ratio within a round is fairer)
-    ratio = lambda a, b: float(np.median([rd[a]["seconds"] / rd[b]["seconds"] for rd in out["rounds_detail"]]))  # noqa: E731
+    per_round = lambda a, b: [rd[a]["seconds"] / rd[b]["seconds"] for rd in out["rounds_detail"]]  # noqa: E731
+    ratio = lambda a, b: float(np.median(per_round(a, b)))  # noqa: E731
+    # the spread of the ratios over the rounds: two runs of the same work in one round differ by this much here
+    out["per_round"] = {"serial / workers2": per_round("serial", "workers2"),
+                        "workers1 / loop": per_round("workers1", "loop"),
+                        "serial / loop": per_round("serial", "loop")}
     speedup = ratio("serial", "workers2")
     out["speedup_2_workers"] = speedup                                   # serial / 2 workers
     out["speedup_2_over_1_worker"] = ratio("workers1", "workers2")
@@ -236,12 +267,15 @@ def run(systems: int, checks: str, costly_rate: float, chunk_size: int, *, round
                       "serial store overhead vs loop <= 10 %": out["overhead_serial_store"] <= 0.10}
     out["estimate_1e5_on_64_cores_s"] = 1e5 * out["seconds_per_system"] / (64 * eff)
     out["loadavg_after"] = os.getloadavg()
+    out["worker_settings"] = next((rd[m]["worker_settings"] for rd in out["rounds_detail"] for m in rd
+                                   if "worker_settings" in rd[m] and not m.startswith("legacy")), None)
     log(f"medians over {rounds} rounds: " + ", ".join(f"{k} {v['systems_per_second']:.2f}" for k, v in out["modes"].items())
         + " systems/s")
     log(f"2 workers / serial = {speedup:.2f} (target >= 1.7: {'PASS' if speedup >= 1.7 else 'FAIL'}); "
         f"2 / 1 worker = {out['speedup_2_over_1_worker']:.2f}; 2 workers / loop = "
         f"{out['speedup_2_workers_over_loop']:.2f}; control, 2 plain processes / loop = "
         f"{out['machine_parallelism_2_processes']:.2f}")
+    log("per round: " + "; ".join(f"{k} " + ", ".join(f"{x:.3f}" for x in v) for k, v in out["per_round"].items()))
     log(f"overhead against the in-process loop: serial store {100 * out['overhead_serial_store']:+.1f} %, "
         f"dask 1 worker {100 * out['overhead_dask_1_worker']:+.1f} % (target <= 10 %: "
         f"{'PASS' if out['overhead_dask_1_worker'] <= 0.10 else 'FAIL'}); outside tasks (1 worker) "

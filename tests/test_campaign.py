@@ -36,6 +36,10 @@ def _verdicts(df):
     return df.astype(object).where(df.notna(), "-").reset_index(drop=True)
 
 
+#: this process's MALLOC_TRIM_THRESHOLD_ before any cluster (None unless the user set it): the workers inherit it
+_PARENT_TRIM = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
 @pytest.fixture(scope="module")
 def client():
     from distributed import Client
@@ -68,6 +72,19 @@ def test_distributed_equals_serial(serial200, client, tmp_path):
     assert dist["checks"] == summary["checks"]
     # the summary's counts are the store's (read with pandas)
     assert sum(summary["checks"]["rank_F"].values()) + sum(summary["errors"].values()) == 200
+
+
+def test_engine_configuration_reaches_the_workers(client):
+    """The embedded cluster's workers run with ENGINE_CONFIG (tick 1 s, no profiler) and without dask's
+    MALLOC_TRIM_THRESHOLD_ (4x the page faults of a plain process), and starting them wrote nothing into this
+    process's environment (which every process spawned later would inherit)."""
+    seen = client.run(cp.engine_settings)
+    assert len(seen) == 2
+    want = dict(cp.ENGINE_CONFIG, MALLOC_TRIM_THRESHOLD_=_PARENT_TRIM)
+    del want["distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"]  # a nanny setting: seen as the env
+    for addr, got in seen.items():
+        assert got == want, (addr, got)
+    assert os.environ.get("MALLOC_TRIM_THRESHOLD_") == _PARENT_TRIM
 
 
 def test_cli_on_an_existing_scheduler(serial200, client, tmp_path, capsys):

@@ -962,6 +962,17 @@ def warm_up() -> None:
     pq.write_table(pa.table({"chunk": [0], "k": [0.5], "v": ["confirmed"]}), io.BytesIO())
 
 
+def engine_settings() -> dict:
+    """What this process runs with, of :data:`ENGINE_CONFIG`: each dask setting's value here (the nanny's
+    ``pre-spawn-environ`` one replaced by the ``MALLOC_TRIM_THRESHOLD_`` this process sees). Run it on the
+    workers (``client.run(engine_settings)``) to see what an existing cluster's workers were started with."""
+    import dask
+
+    out = {k: dask.config.get(k, None) for k in ENGINE_CONFIG if not k.startswith("distributed.nanny.")}
+    out["MALLOC_TRIM_THRESHOLD_"] = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    return out
+
+
 def local_cluster(n_workers: int, **kwargs):
     """The embedded ``distributed.LocalCluster`` of a campaign: ``n_workers`` processes, one thread each, no
     dashboard, :data:`ENGINE_CONFIG` (``kwargs`` go to LocalCluster)."""
