@@ -23,6 +23,7 @@ from hypothesis import assume
 from hypothesis import strategies as st
 
 from lqt_verify import TrackingProblem
+from lqt_verify.models.random_systems import rotation_blocks
 
 CASES = ("square", "over", "under")
 
@@ -128,37 +129,6 @@ def vectors(size: int, *, bound: float = 5.0):
 A_CLASSES = ("stable", "unstable", "marginal", "lightly_damped")
 
 
-def _rotation_blocks(rng: np.random.Generator, n: int, radius_of, *, jordan_at_one: bool = False):
-    """A real block-diagonal matrix of 2×2 rotations and 1×1 blocks with radii from ``radius_of``.
-
-    ``jordan_at_one`` puts a 2×2 Jordan block at 1 (an integrator chain) first. Returns the matrix and
-    the geometric multiplicities of its eigenvalues +1 and −1 *by construction* (1×1 blocks of modulus 1
-    and Jordan blocks; rotations by a random angle are simple).
-    """
-    from scipy.linalg import block_diag
-
-    blocks = []
-    mult = {1.0: 0, -1.0: 0}
-    k = 0
-    if jordan_at_one and n >= 2:
-        blocks.append(np.array([[1.0, rng.uniform(0.05, 1.0)], [0.0, 1.0]]))
-        mult[1.0] += 1
-        k = 2
-    while k < n:
-        if n - k >= 2 and rng.random() < 0.7:
-            th = rng.uniform(0.05, np.pi - 0.05)
-            rad = radius_of()
-            blocks.append(rad * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
-            k += 2
-        else:
-            lam = radius_of() * rng.choice([-1.0, 1.0])
-            if abs(lam) == 1.0:
-                mult[float(lam)] += 1
-            blocks.append(np.array([[lam]]))
-            k += 1
-    return block_diag(*blocks), mult
-
-
 def campaign_system(rng: np.random.Generator, *, case: str | None = None, a_class: str | None = None) -> dict:
     """One system of the random campaign of issue 10, as raw matrices (not yet validated).
 
@@ -180,7 +150,7 @@ def campaign_system(rng: np.random.Generator, *, case: str | None = None, a_clas
         r = int(rng.integers(1, 3)); m = int(rng.integers(r + 1, r + 3))
     n = int(rng.integers(max(2, r), max(2, r) + 4))
     if a_class == "stable":
-        A0, mult = _rotation_blocks(rng, n, lambda: rng.uniform(0.0, 0.95))
+        A0, mult = rotation_blocks(rng, n, lambda: rng.uniform(0.0, 0.95), rotation_probability=0.7)
     elif a_class == "unstable":
         first = [True]
 
@@ -191,12 +161,12 @@ def campaign_system(rng: np.random.Generator, *, case: str | None = None, a_clas
             rad = rng.uniform(0.3, 1.6)
             return rad if abs(rad - 1.0) > 0.02 else 1.1
 
-        A0, mult = _rotation_blocks(rng, n, radius)
+        A0, mult = rotation_blocks(rng, n, radius, rotation_probability=0.7)
     elif a_class == "marginal":
-        A0, mult = _rotation_blocks(rng, n, lambda: 1.0 if rng.random() < 0.6 else rng.uniform(0.2, 0.9),
-                                    jordan_at_one=rng.random() < 0.4)
+        A0, mult = rotation_blocks(rng, n, lambda: 1.0 if rng.random() < 0.6 else rng.uniform(0.2, 0.9),
+                                   jordan_at_one=rng.random() < 0.4, rotation_probability=0.7)
     else:
-        A0, mult = _rotation_blocks(rng, n, lambda: rng.uniform(0.99, 0.9999))
+        A0, mult = rotation_blocks(rng, n, lambda: rng.uniform(0.99, 0.9999), rotation_probability=0.7)
     T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
     while np.linalg.cond(T) > 1e3:
         T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)

@@ -83,6 +83,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import InputError, LQTError
+from ..models.random_systems import rotation_blocks
 
 __all__ = ["SpecError", "CampaignSpec", "SystemSpec", "load_spec", "parse_spec", "models_spec", "spec_hash",
            "build_system", "run_chunk", "run_campaign", "read_store", "summarize", "wilson_interval",
@@ -440,26 +441,6 @@ def system_seed(spec: CampaignSpec, population: int, index: int) -> int:
     return int(np.random.SeedSequence([root, population, index]).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
-def _rotation_blocks(rng, n: int, radius_of, *, jordan_at_one: bool = False) -> np.ndarray:
-    """Real block-diagonal matrix of 2×2 rotations and 1×1 blocks with radii from ``radius_of``."""
-    from scipy.linalg import block_diag
-
-    blocks, k = [], 0
-    if jordan_at_one and n >= 2:
-        blocks.append(np.array([[1.0, rng.uniform(0.05, 1.0)], [0.0, 1.0]]))
-        k = 2
-    while k < n:
-        if n - k >= 2 and rng.random() < 0.6:
-            th = rng.uniform(0.05, np.pi - 0.05)
-            rad = radius_of()
-            blocks.append(rad * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
-            k += 2
-        else:
-            blocks.append(np.array([[radius_of() * rng.choice([-1.0, 1.0])]]))
-            k += 1
-    return block_diag(*blocks)
-
-
 def _loguniform(rng, lohi) -> float:
     lo, hi = lohi
     return float(10.0 ** rng.uniform(math.log10(lo), math.log10(hi)))
@@ -495,10 +476,10 @@ def random_model(rng: np.random.Generator, pop: Mapping, *, name: str) -> tuple[
     dt = pop.get("dt", 0.1)
     continuous = kind == "sampled"
     if continuous:
-        A0 = _rotation_blocks(rng, n, lambda: rng.uniform(-2.0, 0.5))
+        A0, _ = rotation_blocks(rng, n, lambda: rng.uniform(-2.0, 0.5))
         # rotation blocks of a continuous system: radius·[[cos, −sin], [sin, cos]] has Re λ = radius·cos θ
     elif kind == "stable":
-        A0 = _rotation_blocks(rng, n, lambda: rng.uniform(0.0, 0.95))
+        A0, _ = rotation_blocks(rng, n, lambda: rng.uniform(0.0, 0.95))
     elif kind == "unstable":
         first = [True]
 
@@ -509,12 +490,12 @@ def random_model(rng: np.random.Generator, pop: Mapping, *, name: str) -> tuple[
             rad = rng.uniform(0.3, 1.6)
             return rad if abs(rad - 1.0) > 0.02 else 1.1
 
-        A0 = _rotation_blocks(rng, n, radius)
+        A0, _ = rotation_blocks(rng, n, radius)
     elif kind == "marginal":
-        A0 = _rotation_blocks(rng, n, lambda: 1.0 if rng.random() < 0.6 else rng.uniform(0.2, 0.9),
-                              jordan_at_one=bool(rng.random() < 0.4))
+        A0, _ = rotation_blocks(rng, n, lambda: 1.0 if rng.random() < 0.6 else rng.uniform(0.2, 0.9),
+                                jordan_at_one=bool(rng.random() < 0.4))
     else:
-        A0 = _rotation_blocks(rng, n, lambda: rng.uniform(0.99, 0.9999))
+        A0, _ = rotation_blocks(rng, n, lambda: rng.uniform(0.99, 0.9999))
     T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
     while np.linalg.cond(T) > 1e3:
         T = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
