@@ -7,6 +7,7 @@ One LocalCluster (2 worker processes, one thread each, on this machine only) ser
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -128,8 +129,13 @@ def test_resume_after_interruption(resume_full, tmp_path):
     part = cp.run_campaign(spec, tmp_path, workers=0, progress=None, max_chunks=2)  # stopped after 2 chunks
     assert part["systems"] == 4 and part["chunks"]["stored"] == 2
     stored = {p.name: p.stat().st_mtime_ns for p in cp.store_dir(tmp_path, spec).glob("chunk-*.parquet")}
-    res = cp.run_campaign(spec, tmp_path, workers=0, progress=None, resume=True)
+    bar = io.StringIO()
+    res = cp.run_campaign(spec, tmp_path, workers=0, progress=bar, resume=True)
     assert res["run"]["new_systems"] == 12  # the two finished chunks were skipped ...
+    # ... and the progress bar counted their systems as done from the start (4/16), then all 16 of 8 chunks
+    last = bar.getvalue().rstrip().split("\r")[-1]
+    assert bar.getvalue().lstrip("\r").startswith(" 25%|") and " 4/16 " in bar.getvalue(), bar.getvalue()
+    assert "16/16" in last and "chunks 8/8 (2 resumed), 0 failed, 0 queued or running" in last, last
     after = {p.name: p.stat().st_mtime_ns for p in cp.store_dir(tmp_path, spec).glob("chunk-*.parquet")}
     assert all(after[k] == v for k, v in stored.items())  # ... and not rewritten
     assert _verdicts(cp.read_store(cp.store_dir(tmp_path, spec))).equals(full)

@@ -982,27 +982,29 @@ def read_store(store) -> "pandas.DataFrame":  # noqa: F821
 
 # ------------------------------------------------------------------------------ engine
 class _Progress:
-    def __init__(self, stream, total_chunks: int, total_systems: int, done0: int):
-        self.stream, self.total, self.systems, self.done0 = stream, total_chunks, total_systems, done0
-        self.t0 = time.perf_counter()
-        self.sys_done = 0
+    """The terminal progress of a run, a tqdm bar over the systems (this run's systems per second and the ETA are
+    tqdm's; resumed systems count as done), with the chunks done (resumed), failed and queued or running."""
+
+    def __init__(self, stream, total_chunks: int, total_systems: int, done0: int, systems0: int):
+        self.total, self.done0, self.systems0 = total_chunks, done0, systems0
+        self.bar = None
+        if stream is not None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total_systems, initial=systems0, unit="system", file=stream, mininterval=0.5,
+                            smoothing=0.05, dynamic_ncols=True)
+            self.bar.set_postfix_str(f"chunks {done0}/{total_chunks} ({done0} resumed)", refresh=True)
 
     def __call__(self, done: int, failed: int, in_flight: int, systems: int) -> None:
-        if self.stream is None:
+        if self.bar is None:
             return
-        self.sys_done = systems
-        dt = time.perf_counter() - self.t0
-        rate = systems / dt if dt > 0 else 0.0
-        left = self.systems - systems
-        eta = left / rate if rate > 0 else float("nan")
-        msg = (f"\rchunks {done}/{self.total} done ({self.done0} resumed), {failed} failed, {in_flight} queued or running; "
-               f"{rate:.1f} systems/s, ETA {eta:.0f} s   ")
-        self.stream.write(msg)
-        self.stream.flush()
+        self.bar.set_postfix_str(f"chunks {done}/{self.total} ({self.done0} resumed), {failed} failed, "
+                                 f"{in_flight} queued or running", refresh=False)
+        self.bar.update(self.systems0 + systems - self.bar.n)
 
     def close(self):
-        if self.stream is not None:
-            self.stream.write("\n")
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, scheduler: str | None = None,
@@ -1050,7 +1052,8 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
                   key=lambda c: (idx[c * spec.chunk_size][1], idx[c * spec.chunk_size][0]))
     if max_chunks is not None:
         todo = todo[:max_chunks]
-    prog = _Progress(progress, spec.n_chunks, spec.n_systems, len(done))
+    prog = _Progress(progress, spec.n_chunks, spec.n_systems, len(done),
+                     sum(len(chunk_systems(spec, c)) for c in done))
     t0 = time.perf_counter()
     failed: dict[int, str] = {}
     systems = 0
