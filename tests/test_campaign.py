@@ -77,15 +77,37 @@ def test_distributed_equals_serial(serial200, client, tmp_path):
 
 def test_engine_configuration_reaches_the_workers(client):
     """The embedded cluster's workers run with ENGINE_CONFIG (tick 1 s, no profiler) and without dask's
-    MALLOC_TRIM_THRESHOLD_ (4x the page faults of a plain process), and starting them wrote nothing into this
-    process's environment (which every process spawned later would inherit)."""
-    seen = client.run(cp.engine_settings)
-    assert len(seen) == 2
+    MALLOC_TRIM_THRESHOLD_ (4x the page faults of a plain process), also after a restart, and starting them did
+    not write that variable into this process's environment (which every process spawned later would inherit;
+    dask still writes its thread-count variables there)."""
     want = dict(cp.ENGINE_CONFIG, MALLOC_TRIM_THRESHOLD_=_PARENT_TRIM)
     del want["distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"]  # a nanny setting: seen as the env
+    seen = client.run(cp.engine_settings)
+    assert len(seen) == 2
     for addr, got in seen.items():
         assert got == want, (addr, got)
+    # a restarted worker (a killed one, the deadline watch's restart) keeps them
+    first = sorted(seen)[0]
+    client.restart_workers([first])
+    client.wait_for_workers(2)
+    for addr, got in client.run(cp.engine_settings).items():
+        assert got == want, ("after a restart", addr, got)
+    client.run(cp.warm_up)
     assert os.environ.get("MALLOC_TRIM_THRESHOLD_") == _PARENT_TRIM
+
+
+def test_engine_differences_name_what_slows_a_worker():
+    """dask's defaults (tick 20 ms, profiler on, the nanny's trim variable) are reported per worker; the campaign's
+    own settings, or a trim value the user chose, are not."""
+    ours = {k: v for k, v in cp.ENGINE_CONFIG.items() if not k.startswith("distributed.nanny.")}
+    defaults = dict(ours, **{"distributed.admin.tick.interval": "20ms", "distributed.worker.profile.enabled": True,
+                             "MALLOC_TRIM_THRESHOLD_": "65536"})
+    diff = cp.engine_differences({"tcp://a": dict(ours, MALLOC_TRIM_THRESHOLD_=None),
+                                  "tcp://b": defaults, "tcp://c": dict(ours, MALLOC_TRIM_THRESHOLD_="131072")})
+    assert list(diff) == ["tcp://b"]
+    assert diff["tcp://b"] == {"distributed.admin.tick.interval": ("20ms", "1s"),
+                               "distributed.worker.profile.enabled": (True, False),
+                               "MALLOC_TRIM_THRESHOLD_": ("65536", None)}
 
 
 def test_cli_on_an_existing_scheduler(serial200, client, tmp_path, capsys):
@@ -96,6 +118,7 @@ def test_cli_on_an_existing_scheduler(serial200, client, tmp_path, capsys):
                          "[[population]]\nfamily = \"random\"\ncount = 30\n")
     rc = main(["campaign", str(spec_file), "--scheduler", client.scheduler.address, "--out", str(tmp_path / "o")])
     assert rc == 0
+    assert "without the campaign's dask settings" not in capsys.readouterr().err  # its workers have them
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["systems"] == 30
     cx = summary["counterexamples"]["phi_nilpotent"]
@@ -134,7 +157,8 @@ def test_resume_after_interruption(resume_full, tmp_path):
     assert res["run"]["new_systems"] == 12  # the two finished chunks were skipped ...
     # ... and the progress bar counted their systems as done from the start (4/16), then all 16 of 8 chunks
     last = bar.getvalue().rstrip().split("\r")[-1]
-    assert bar.getvalue().lstrip("\r").startswith(" 25%|") and " 4/16 " in bar.getvalue(), bar.getvalue()
+    first = bar.getvalue().lstrip("\r").split("\r")[0]
+    assert first.startswith(" 25%|") and " 4/16 " in first and "chunks 2/8 (2 resumed), 0 failed, 6 queued" in first, first
     assert "16/16" in last and "chunks 8/8 (2 resumed), 0 failed, 0 queued or running" in last, last
     after = {p.name: p.stat().st_mtime_ns for p in cp.store_dir(tmp_path, spec).glob("chunk-*.parquet")}
     assert all(after[k] == v for k, v in stored.items())  # ... and not rewritten

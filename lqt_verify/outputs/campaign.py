@@ -64,6 +64,7 @@ records its remaining systems with ``error_class = "ChunkTimeout"``.
 from __future__ import annotations
 
 import contextlib
+import copy
 import glob
 import hashlib
 import html
@@ -918,7 +919,8 @@ def run_chunk_into_store(spec_data: dict, chunk: int, *, base_dir: str = ".", st
 #: - ``nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_`` unset (dask's 65 536 makes glibc hand freed memory back
 #:   at once, so the next arrays fault their pages in again: 1 418 instead of 375 page faults per system, +25 %
 #:   in a plain process); dask writes it into ``os.environ`` of the process that starts the nannies, so every
-#:   process spawned afterwards inherits it — unset, nothing is written;
+#:   process spawned afterwards inherits it — unset, it is not written (dask still writes its
+#:   OMP/MKL/OPENBLAS_NUM_THREADS=1 and PYTHONHASHSEED there);
 #: - no statistical profiler (it samples the task thread's stack every 10 ms), slower system and memory monitors
 #:   (a busy worker's background CPU 7.9 % → 4.0 % of its task's CPU).
 #:
@@ -954,6 +956,21 @@ def engine_settings() -> dict:
     return out
 
 
+def engine_differences(settings: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, tuple[Any, Any]]]:
+    """Per worker address, the settings of :data:`ENGINE_CONFIG` it does not run with: ``{name: (its value,
+    ours)}``, from ``client.run(engine_settings)``. ``MALLOC_TRIM_THRESHOLD_`` counts when it is dask's own
+    65536 (a value the user chose is theirs)."""
+    want = {k: v for k, v in ENGINE_CONFIG.items() if not k.startswith("distributed.nanny.")}
+    out = {}
+    for addr, got in settings.items():
+        diff = {k: (got.get(k), v) for k, v in want.items() if str(got.get(k)) != str(v)}
+        if str(got.get("MALLOC_TRIM_THRESHOLD_")) == "65536":
+            diff["MALLOC_TRIM_THRESHOLD_"] = ("65536", None)
+        if diff:
+            out[addr] = diff
+    return out
+
+
 def local_cluster(n_workers: int, **kwargs):
     """The embedded ``distributed.LocalCluster`` of a campaign: ``n_workers`` processes, one thread each, no
     dashboard, :data:`ENGINE_CONFIG` (``kwargs`` go to LocalCluster)."""
@@ -961,8 +978,12 @@ def local_cluster(n_workers: int, **kwargs):
     from distributed import LocalCluster
 
     with dask.config.set(ENGINE_CONFIG):
+        # each nanny keeps the configuration it spawns its worker with, for every restart too (a killed worker,
+        # the deadline watch's restart_workers): a deep copy, since the nanny's own merge is shallow and would
+        # see dask's defaults again once this block has ended
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                            **dict({"dashboard_address": None}, **kwargs))
+                            **dict({"dashboard_address": None, "config": copy.deepcopy(dask.config.config)},
+                                   **kwargs))
 
 
 def read_store(store) -> "pandas.DataFrame":  # noqa: F821
@@ -985,21 +1006,27 @@ class _Progress:
     """The terminal progress of a run, a tqdm bar over the systems (this run's systems per second and the ETA are
     tqdm's; resumed systems count as done), with the chunks done (resumed), failed and queued or running."""
 
-    def __init__(self, stream, total_chunks: int, total_systems: int, done0: int, systems0: int):
+    def __init__(self, stream, total_chunks: int, total_systems: int, done0: int, systems0: int, queued0: int):
         self.total, self.done0, self.systems0 = total_chunks, done0, systems0
         self.bar = None
         if stream is not None:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total_systems, initial=systems0, unit="system", file=stream, mininterval=0.5,
-                            smoothing=0.05, dynamic_ncols=True)
-            self.bar.set_postfix_str(f"chunks {done0}/{total_chunks} ({done0} resumed)", refresh=True)
+                            smoothing=0.05, dynamic_ncols=True, postfix=self._label(done0, 0, queued0))
+
+    def note(self, message: str) -> None:
+        """A line above the bar (nothing when the run has no progress stream)."""
+        if self.bar is not None:
+            self.bar.write(message, file=self.bar.fp)
+
+    def _label(self, done: int, failed: int, in_flight: int) -> str:
+        return f"chunks {done}/{self.total} ({self.done0} resumed), {failed} failed, {in_flight} queued or running"
 
     def __call__(self, done: int, failed: int, in_flight: int, systems: int) -> None:
         if self.bar is None:
             return
-        self.bar.set_postfix_str(f"chunks {done}/{self.total} ({self.done0} resumed), {failed} failed, "
-                                 f"{in_flight} queued or running", refresh=False)
+        self.bar.set_postfix_str(self._label(done, failed, in_flight), refresh=False)
         self.bar.update(self.systems0 + systems - self.bar.n)
 
     def close(self):
@@ -1053,20 +1080,22 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
     if max_chunks is not None:
         todo = todo[:max_chunks]
     prog = _Progress(progress, spec.n_chunks, spec.n_systems, len(done),
-                     sum(len(chunk_systems(spec, c)) for c in done))
+                     sum(len(chunk_systems(spec, c)) for c in done), len(todo))
     t0 = time.perf_counter()
     failed: dict[int, str] = {}
     systems = 0
-    if workers == 0 and scheduler is None and client is None:
-        for j, c in enumerate(todo):
-            rows = run_chunk(spec.data, c, base_dir=spec.base_dir)
-            write_chunk(store, c, rows)
-            systems += len(rows)
-            prog(len(done) + j + 1, 0, 0, systems)
-    else:
-        systems, failed = _run_distributed(spec, store, todo, done, workers=workers, scheduler=scheduler,
-                                           client=client, prog=prog)
-    prog.close()
+    try:
+        if workers == 0 and scheduler is None and client is None:
+            for j, c in enumerate(todo):
+                rows = run_chunk(spec.data, c, base_dir=spec.base_dir)
+                write_chunk(store, c, rows)
+                systems += len(rows)
+                prog(len(done) + j + 1, 0, len(todo) - j - 1, systems)
+        else:
+            systems, failed = _run_distributed(spec, store, todo, done, workers=workers, scheduler=scheduler,
+                                               client=client, prog=prog)
+    finally:
+        prog.close()
     seconds = time.perf_counter() - t0
     summary = write_outputs(spec, out, engine_seconds=seconds, new_systems=systems, failed_chunks=failed,
                             reports=reports)
@@ -1155,6 +1184,14 @@ def _run_distributed(spec, store, todo, done, *, workers, scheduler, client, pro
         else:
             own_cluster = local_cluster(workers or os.cpu_count() or 1)
             client = own_client = Client(own_cluster)
+    if own_cluster is None:  # an existing cluster: say if its workers run with settings that slow the checks
+        with contextlib.suppress(Exception):
+            diff = engine_differences(client.run(engine_settings))
+            if diff:
+                addr, d = next(iter(diff.items()))
+                prog.note(f"note: {len(diff)} worker(s) run without the campaign's dask settings, e.g. {addr}: "
+                          + ", ".join(f"{k} = {a} (campaign: {'unset' if b is None else b})" for k, (a, b) in d.items())
+                          + " — measured 20-40 % more time per system; see README, Campaigns")
     h = spec_hash(spec)
     failed: dict[int, str] = {}
     systems = 0
