@@ -13,18 +13,18 @@ summaries written afterwards are timed apart, and the clusters are started and w
                2 × loop / pair seconds is the parallelism the machine gave two processes at that moment
 ``legacy1/2``  (``--legacy``) the engine as it was before the profile of issue 12's benchmark: default dask
                configuration, the rows sent back to the client, which writes the Parquet files
-
-What the profile found (``getrusage(RUSAGE_THREAD)`` of the task thread, per system, against the same loop in a
-plain process): with dask's defaults a lone worker's task thread spent 20–40 % more CPU on the same systems,
-because (1) the worker's event-loop tick (``distributed.admin.tick.interval``, 20 ms) took the GIL from it 50
-times a second (7.7 voluntary context switches per system instead of 0) and (2) the nanny's
-``MALLOC_TRIM_THRESHOLD_=65536`` turns off glibc's dynamic mmap threshold, so the arrays of every check fault
-their pages in anew (1 418 instead of 375 minor faults per system; +25 % in a plain process given the same
-variable). The nanny also writes that variable into ``os.environ`` of the process that starts the cluster, so
-the control ``pair`` spawned after it inherited it too (its "machine parallelism" of 1.6–1.8 was that).
-:data:`lqt_verify.outputs.campaign.ENGINE_CONFIG` sets the tick to 1 s and unsets the variable; each mode
-records the settings a worker ran with (``worker_settings``).
 =============  ==============================================================================================
+
+What the profile found (``benchmarks/task_thread_profile.py``: ``getrusage(RUSAGE_THREAD)`` of the task thread,
+per system): with the engine as it was, a lone worker's task thread spent 42.0 ms per system against 34.6 ms in
+a plain process (dask defaults: 43.8), because (1) the worker's event-loop tick
+(``distributed.admin.tick.interval``, 20 ms) takes the GIL from it 50 times a second (6.2 voluntary context
+switches per system instead of 0) and (2) the nanny's ``MALLOC_TRIM_THRESHOLD_=65536`` turns off glibc's dynamic
+mmap threshold, so the arrays of every check fault their pages in anew (1 421 instead of 288 minor faults per
+system). The nanny also writes that variable into ``os.environ`` of the process that starts the cluster, so the
+control ``pair`` spawned after a cluster inherited it too (its "machine parallelism" of 1.6–1.8 in the runs
+before the fix). :data:`lqt_verify.outputs.campaign.ENGINE_CONFIG` sets the tick to 1 s and unsets the variable
+(33.0 ms per system); each mode records the settings a worker ran with (``worker_settings``).
 
 Every mode runs ``--rounds`` times, the order rotated from round to round (a burst of the other processes'
 load then falls on different modes); the results are the medians over the rounds, and the ratios are taken

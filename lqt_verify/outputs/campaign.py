@@ -910,21 +910,30 @@ def run_chunk_into_store(spec_data: dict, chunk: int, *, base_dir: str = ".", st
     return {"chunk": chunk, "systems": len(rows), "stored": False, "rows": rows}
 
 
-#: dask configuration of the embedded LocalCluster (:func:`local_cluster`), measured on this 2-core machine with
-#: ``getrusage(RUSAGE_THREAD)`` of the task thread (150 systems, cheap checks; per system, against the same loop
-#: in a plain process: 38.9 ms wall, 360 minor page faults, 0 voluntary context switches):
+#: dask configuration of the embedded LocalCluster (:func:`local_cluster`). Measured on this 2-core machine by
+#: ``benchmarks/task_thread_profile.py`` (``getrusage(RUSAGE_THREAD)`` of the task thread; 150 systems, cheap
+#: checks, medians of 3 rounds; per system: wall ms, minor page faults, voluntary context switches):
 #:
-#: - ``admin.tick.interval`` 20 ms → 1 s: the event loop's tick woke 50 times a second and took the GIL from the
-#:   task thread (7.7 voluntary context switches per system): 51.5 → 38.3 ms per system;
-#: - ``nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_`` unset (dask's 65 536 makes glibc hand freed memory back
-#:   at once, so the next arrays fault their pages in again: 1 418 instead of 375 page faults per system, +25 %
-#:   in a plain process); dask writes it into ``os.environ`` of the process that starts the nannies, so every
-#:   process spawned afterwards inherits it — unset, it is not written (dask still writes its
-#:   OMP/MKL/OPENBLAS_NUM_THREADS=1 and PYTHONHASHSEED there);
-#: - no statistical profiler (it samples the task thread's stack every 10 ms), slower system and memory monitors
-#:   (a busy worker's background CPU 7.9 % → 4.0 % of its task's CPU).
+#: ==============================================  ========  ===========  ==========
+#: where the checks run                             ms        page faults  switches
+#: ==============================================  ========  ===========  ==========
+#: plain process                                    34.6      288          0.0
+#: worker, dask defaults                            43.8      1 427        14.3
+#: worker, the engine before (no profiler, ...)     42.0      1 421        6.2
+#: worker, this config but the 20 ms tick           36.2      324          5.5
+#: worker, this config but dask's trim variable     35.8      1 287        1.2
+#: worker, this config                              33.0      330          1.2
+#: ==============================================  ========  ===========  ==========
 #:
-#: Together: a lone worker's task thread spends what the plain loop spends (38.3 against 38.9 ms per system).
+#: - ``admin.tick.interval`` 20 ms → 1 s: the event loop's tick wakes the worker's main thread 50 times a second,
+#:   and each wake-up takes the GIL from the task thread (the voluntary context switches);
+#: - ``nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_`` unset: dask's 65 536 turns off glibc's dynamic mmap
+#:   threshold, so every check's arrays fault their pages in anew (4× the page faults). dask writes it into
+#:   ``os.environ`` of the process that starts the nannies, so every process spawned afterwards inherits it;
+#:   unset, it is not written (dask still writes its OMP/MKL/OPENBLAS_NUM_THREADS=1 and PYTHONHASHSEED there);
+#: - no statistical profiler (it samples the task thread's stack every 10 ms), slower system and memory monitors.
+#:
+#: Each of the first two alone costs 8–10 %, both together 27 %.
 ENGINE_CONFIG = {"distributed.worker.profile.enabled": False,
                  "distributed.admin.tick.interval": "1s",
                  "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
@@ -1191,7 +1200,7 @@ def _run_distributed(spec, store, todo, done, *, workers, scheduler, client, pro
                 addr, d = next(iter(diff.items()))
                 prog.note(f"note: {len(diff)} worker(s) run without the campaign's dask settings, e.g. {addr}: "
                           + ", ".join(f"{k} = {a} (campaign: {'unset' if b is None else b})" for k, (a, b) in d.items())
-                          + " — measured 20-40 % more time per system; see README, Campaigns")
+                          + " — about 27 % more time per system, measured; see README, Campaigns")
     h = spec_hash(spec)
     failed: dict[int, str] = {}
     systems = 0
