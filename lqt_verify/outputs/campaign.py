@@ -1088,8 +1088,9 @@ def run_campaign(spec: CampaignSpec, out_dir, *, workers: int | None = None, sch
                   key=lambda c: (idx[c * spec.chunk_size][1], idx[c * spec.chunk_size][0]))
     if max_chunks is not None:
         todo = todo[:max_chunks]
+    cs = spec.chunk_size  # the resumed systems, from the index built above (chunk_systems would rebuild it per chunk)
     prog = _Progress(progress, spec.n_chunks, spec.n_systems, len(done),
-                     sum(len(chunk_systems(spec, c)) for c in done), len(todo))
+                     sum(len(idx[c * cs:(c + 1) * cs]) for c in done), len(todo))
     t0 = time.perf_counter()
     failed: dict[int, str] = {}
     systems = 0
