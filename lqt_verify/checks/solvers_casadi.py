@@ -156,11 +156,11 @@ class RecursionComparison:
     """solvers that failed on (3) and succeeded on (3) scaled by 1/|J_(7)|"""
 
 
-def recursion_verdict(n_solutions: int, per, pairs, failed_txt: str = "", *,
+def recursion_verdict(n_solutions: int, per, failed_txt: str = "", *,
                       min_solvers: int = MIN_AGREEING_SOLVERS) -> tuple[str, str]:
     """(verdict, reason) on (7) from the per-solver comparisons (the rules of :func:`compare_with_recursion`).
     Called by the check with comparisons rebuilt from its graded measurements, so the verdict is a function of
-    the numbers it reports. ``pairs`` (the solvers against each other) are information only."""
+    the numbers it reports (the solvers against each other are information only and do not enter)."""
     need = max(int(min_solvers), 1)
     if n_solutions < need:
         return ERROR, (f"solver failure: only {n_solutions} solver(s) succeeded (at least {need} needed), so the check "
@@ -215,7 +215,7 @@ def recursion_verdict(n_solutions: int, per, pairs, failed_txt: str = "", *,
                        + sub_txt + fail_txt)
 
 
-def reduced_hessian_bounds(problem, N: int) -> tuple[float, float]:
+def reduced_hessian_bounds(problem) -> tuple[float, float]:
     r"""(λ_lb, λ_R): a lower bound of λ_min of the reduced Hessian of (3) in u, and λ_max(R).
 
     .. math::
@@ -225,7 +225,7 @@ def reduced_hessian_bounds(problem, N: int) -> tuple[float, float]:
 
     the Hessian of J(u) with x_k = A^k x_0 + Σ_j Γ_{kj} u_j eliminated (J(u) − J(u*) = ½ΔuᵀHΔu exactly). So
     λ_min(H) ≥ λ_min(R): rigorous, free, and never overstated (a dense H is (N·m)² and ill-conditioned to build for
-    an unstable A; its λ_min could only tighten the bound). ``N`` is unused (kept for the signature).
+    an unstable A; its λ_min could only tighten the bound), for every horizon N.
     """
     ev = np.linalg.eigvalsh(problem.R)
     return float(ev[0]), float(ev[-1])
@@ -310,10 +310,10 @@ def compare_with_recursion(problem, reference, x0, *, solvers=None,
             retried.append(s)
             del failed[s]
         sols = {s: sols[s] for s in solvers if s in sols}  # the order of ``solvers``
-    lam_lb, lam_max = reduced_hessian_bounds(problem, N) if sols else (float("nan"), float("nan"))
+    lam_lb, lam_max = reduced_hessian_bounds(problem) if sols else (float("nan"), float("nan"))
     failed_txt = "; ".join(f"{s}: {e}" for s, e in failed.items())
     per, u_scale, j_scale = _comparisons(fh, sols, lam_lb) if sols else ([], 1.0, 1.0)
-    verdict, reason = recursion_verdict(len(sols), per, [], failed_txt, min_solvers=min_solvers)
+    verdict, reason = recursion_verdict(len(sols), per, failed_txt, min_solvers=min_solvers)
     if sols and (verdict == REFUTED or reason.startswith("inconclusive")):
         alt_method = "exact" if fh.method == "square-root" else "square-root"
         try:
@@ -322,7 +322,7 @@ def compare_with_recursion(problem, reference, x0, *, solvers=None,
             fh2 = None
         if fh2 is not None:
             per2, us2, js2 = _comparisons(fh2, sols, lam_lb)
-            v2, r2 = recursion_verdict(len(sols), per2, [], failed_txt, min_solvers=min_solvers)
+            v2, r2 = recursion_verdict(len(sols), per2, failed_txt, min_solvers=min_solvers)
             if v2 == CONFIRMED or (v2 == ERROR and verdict == REFUTED):
                 d7 = float(np.max(np.abs(fh2.u - fh.u))) / u_scale
                 fh, per, u_scale, j_scale, verdict = fh2, per2, us2, js2, v2
@@ -413,7 +413,7 @@ def fh_recursion_vs_casadi(variant, res) -> CheckResult:
         per.append(dataclasses.replace(c, dj_signed=mj.value, dj=abs(mj.value), du=mu.value))
     n_ok = len(cmp_.solutions) if m_n.passed else min(len(cmp_.solutions), MIN_AGREEING_SOLVERS - 1)
     failed_txt = "; ".join(f"{s}: {e}" for s, e in cmp_.failed.items())
-    res.verdict, res.reason = recursion_verdict(n_ok, per, [], failed_txt)
+    res.verdict, res.reason = recursion_verdict(n_ok, per, failed_txt)
     for r in cmp_.reason.split("; "):
         if r.startswith("(7) evaluated by method") or "scaled by 1/|J_(7)| (same" in r:
             res.reason += "; " + r

@@ -443,6 +443,7 @@ def preview_optimality_gap(variant, res, t):
         res.reason = "the variant has no time-varying references"
         return res
     p = variant.problem
+    lam_min_R = float(np.linalg.eigvalsh(p.R)[0])  # λ_min(R), the bound of the reduced Hessian (one per model)
     rows, bad_qp, bad_ratio, smooth_ok, smooth_bad = [], [], [], [], []
     for name, ref in refs.items():
         ref = np.asarray(ref, dtype=float)[:PREVIEW_QP_MAX_STEPS + 1]
@@ -462,7 +463,7 @@ def preview_optimality_gap(variant, res, t):
         # J(u) − J_(7) = ½ΔuᵀHΔu ≥ ½λ_min(R)‖Δu‖² (H ⪰ I ⊗ R), so a QP at cost accuracy QP_RTOL may differ by up to
         # √(2((J_QP − J_(7))⁺ + QP_RTOL·max J)/λ_min(R)) in u (a flat optimum: large)
         u_bound = float(np.sqrt(2 * (max(g.J_opt - g.J_recursion, 0.0) + tol.QP_RTOL * Jsc)
-                                / float(np.min(np.linalg.eigvalsh(p.R))))
+                                / lam_min_R)
                         / max(float(np.max(np.abs(g.qp.u))), np.finfo(float).tiny))
         if u_bound < tol.OCP_DU_INFORMATIVE:
             m_du = res.measure(f"[{name}] max|u_QP − u_(7)| / max|u|", g.du_max, max(tol.QP_RTOL, u_bound),
