@@ -41,6 +41,13 @@ def _verdicts(df):
 _PARENT_TRIM = os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
+def _engine_want() -> dict:
+    """What engine_settings() returns on a worker of campaign.local_cluster (the nanny's setting seen as the env)."""
+    want = dict(cp.ENGINE_CONFIG, MALLOC_TRIM_THRESHOLD_=_PARENT_TRIM)
+    del want["distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"]
+    return want
+
+
 @pytest.fixture(scope="module")
 def client():
     from distributed import Client
@@ -77,23 +84,16 @@ def test_distributed_equals_serial(serial200, client, tmp_path):
 
 def test_engine_configuration_reaches_the_workers(client):
     """The embedded cluster's workers run with ENGINE_CONFIG (tick 1 s, no profiler) and without dask's
-    MALLOC_TRIM_THRESHOLD_ (4x the page faults of a plain process), also after a restart, and starting them did
+    MALLOC_TRIM_THRESHOLD_ (4x the page faults of a plain process), and starting them did
     not write that variable into this process's environment (which every process spawned later would inherit;
     dask still writes its thread-count variables there)."""
-    want = dict(cp.ENGINE_CONFIG, MALLOC_TRIM_THRESHOLD_=_PARENT_TRIM)
-    del want["distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"]  # a nanny setting: seen as the env
+    want = _engine_want()
     seen = client.run(cp.engine_settings)
     assert len(seen) == 2
     for addr, got in seen.items():
         assert got == want, (addr, got)
-    # a restarted worker (a killed one, the deadline watch's restart) keeps them
-    first = sorted(seen)[0]
-    client.restart_workers([first])
-    client.wait_for_workers(2)
-    for addr, got in client.run(cp.engine_settings).items():
-        assert got == want, ("after a restart", addr, got)
-    client.run(cp.warm_up)
     assert os.environ.get("MALLOC_TRIM_THRESHOLD_") == _PARENT_TRIM
+    # a respawned worker keeps them too: see test_killed_worker_loses_nothing_duplicates_nothing
 
 
 def test_engine_differences_name_what_slows_a_worker():
@@ -239,6 +239,11 @@ def test_killed_worker_loses_nothing_duplicates_nothing(serial200, client, tmp_p
     b = _verdicts(cp.read_store(cp.store_dir(serial200[1], serial200[0])))
     assert a.equals(b.iloc[:60].reset_index(drop=True))
     client.wait_for_workers(2, timeout=30)
+    # the nanny respawned the killed worker with the engine's settings (as on the deadline watch's restart), not
+    # with dask's defaults: the configuration it keeps is a deep copy (campaign.local_cluster)
+    want = _engine_want()
+    for addr, got in client.run(cp.engine_settings).items():
+        assert got == want, ("after the respawn", addr, got)
 
 
 def test_models_counts_equal_check(tmp_path):
